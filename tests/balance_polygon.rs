@@ -285,3 +285,37 @@ fn degenerate_inputs_are_errors() {
         Err(NotConvex)
     );
 }
+
+#[test]
+fn intersection_of_overlapping_boxes_is_their_common_box() {
+    let a = ConvexPolygon::from_box(0.0, 2.0, 0.0, 1.0).unwrap();
+    let b = ConvexPolygon::from_box(1.0, 3.0, -1.0, 0.5).unwrap();
+    let both = a.intersection(&b).unwrap();
+    let (lo, hi) = both.bounds();
+    assert!((lo - Vector2::new(1.0, 0.0)).norm() < 1e-12 && (hi - Vector2::new(2.0, 0.5)).norm() < 1e-12, "{lo} {hi}");
+    assert_eq!(both.edge_count(), 4);
+    assert!((both.area() - 0.5).abs() < 1e-12);
+    // Order does not matter, and a polygon inside another is its own
+    // intersection with it.
+    assert!((b.intersection(&a).unwrap().area() - 0.5).abs() < 1e-12);
+    let inner = ConvexPolygon::from_box(0.5, 1.5, 0.25, 0.75).unwrap();
+    assert!((a.intersection(&inner).unwrap().area() - inner.area()).abs() < 1e-12);
+}
+
+#[test]
+fn intersection_of_a_triangle_and_a_box_cuts_the_corner() {
+    // The triangle (0,0), (2,0), (0,2) clipped by x ≤ 1: a quadrilateral of
+    // area 2 − 0.5 = 1.5.
+    let triangle = ConvexPolygon::convex_hull(&[Vector2::new(0.0, 0.0), Vector2::new(2.0, 0.0), Vector2::new(0.0, 2.0)]).unwrap();
+    let band = ConvexPolygon::from_box(-1.0, 1.0, -1.0, 3.0).unwrap();
+    let cut = triangle.intersection(&band).unwrap();
+    assert_eq!(cut.edge_count(), 4);
+    assert!((cut.area() - 1.5).abs() < 1e-12);
+}
+
+#[test]
+fn disjoint_polygons_have_no_intersection() {
+    let a = ConvexPolygon::from_box(0.0, 1.0, 0.0, 1.0).unwrap();
+    let b = ConvexPolygon::from_box(2.0, 3.0, 0.0, 1.0).unwrap();
+    assert!(matches!(a.intersection(&b), Err(BalanceError::DegeneratePolygon)));
+}

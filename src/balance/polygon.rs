@@ -341,6 +341,50 @@ impl ConvexPolygon {
         out
     }
 
+    /// The intersection of two convex polygons (Sutherland–Hodgman, fixed
+    /// arrays, no allocation).
+    ///
+    /// # Errors
+    /// [`BalanceError::DegeneratePolygon`] when they do not overlap (or only
+    /// touch); [`BalanceError::TooManyVertices`] if the intersection has more
+    /// than [`MAX_VERTICES`] corners.
+    pub fn intersection(&self, other: &ConvexPolygon) -> Result<Self, BalanceError> {
+        let mut current = [Vector2::zeros(); MAX_HULL_POINTS];
+        let mut next = [Vector2::zeros(); MAX_HULL_POINTS];
+        let mut len = self.len;
+        current[..len].copy_from_slice(self.vertices());
+        for edge in 0..other.len {
+            let (n, d) = other.half_plane(edge);
+            let mut out = 0;
+            for i in 0..len {
+                let a = current[i];
+                let b = current[(i + 1) % len];
+                let (da, db) = (n.dot(&a) - d, n.dot(&b) - d);
+                if da <= 0.0 {
+                    if out == MAX_HULL_POINTS {
+                        return Err(BalanceError::TooManyVertices { count: out + 1, max: MAX_VERTICES });
+                    }
+                    next[out] = a;
+                    out += 1;
+                }
+                if (da < 0.0) != (db < 0.0) && da != db {
+                    if out == MAX_HULL_POINTS {
+                        return Err(BalanceError::TooManyVertices { count: out + 1, max: MAX_VERTICES });
+                    }
+                    next[out] = a + (b - a) * (da / (da - db));
+                    out += 1;
+                }
+            }
+            if out < 3 {
+                return Err(BalanceError::DegeneratePolygon);
+            }
+            current[..out].copy_from_slice(&next[..out]);
+            len = out;
+        }
+        // The hull drops the duplicate and collinear points clipping leaves.
+        ConvexPolygon::convex_hull(&current[..len])
+    }
+
     /// Every edge moved outward along its normal by `margin` metres (inward
     /// for a negative margin); the vertices are recomputed as intersections
     /// of adjacent edge lines, so normals are unchanged and every offset
