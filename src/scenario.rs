@@ -131,9 +131,9 @@ pub fn stack(mode: Mode, settings: &ReachSettings, ball: Vector3<f64>) -> Contro
     match mode {
         Mode::None => {}
         Mode::Com => levels.push(task(TaskSettings::ComPolygon { polygon: PolygonName::Support, kp: settings.com_polygon_kp, kv: None })),
-        Mode::Cp => levels.push(task(TaskSettings::CapturePoint { polygon: PolygonName::Support })),
+        Mode::Cp => levels.push(task(TaskSettings::CapturePoint { polygon: PolygonName::Support, approach_gain: None })),
         Mode::CpStep => {
-            levels.push(task(TaskSettings::CapturePoint { polygon: PolygonName::Extended }));
+            levels.push(task(TaskSettings::CapturePoint { polygon: PolygonName::Extended, approach_gain: None }));
             levels.push(task(TaskSettings::SwingFoot { kp: settings.swing_kp, kv: None }));
             let mut stepping = base.stepping.unwrap_or_default();
             stepping.step_height = settings.step_height;

@@ -2,7 +2,7 @@
 
 use nalgebra::Vector2;
 use stepstack::balance::{
-    capture_point_bounds, capture_point_gain, com_position_bounds, next_tick_capture_point,
+    capture_point_bounds, capture_point_bounds_approaching, capture_point_gain, com_position_bounds, next_tick_capture_point,
     next_tick_com, BalanceError, ConvexPolygon, LinearInvertedPendulum, MAX_VERTICES,
 };
 
@@ -255,4 +255,55 @@ fn row_errors() {
         ),
         Ok(6)
     );
+}
+
+/// With an approach rate λ, each row holds ⇔ the next-tick margin of its
+/// edge, d − n·ξ⁺, is at least (1 − λΔt) times the current one (checked row
+/// by row on random states inside and outside the polygon, to 1e-9 m);
+/// λ ≥ 1/Δt gives the rows of (13)–(16) exactly.
+#[test]
+fn approaching_rows_keep_a_fraction_of_the_margin() {
+    let poly = extended_polygon();
+    let mut rng = Lcg(7);
+    let mut normals = [Vector2::zeros(); MAX_VERTICES];
+    let mut upper = [0.0; MAX_VERTICES];
+    let (mut held, mut broken) = (0, 0);
+    let (omega, dt) = (LinearInvertedPendulum::new(9.81, 0.81).expect("lip").omega, 1e-3);
+    for rate in [omega, 10.0, 100.0] {
+        for _ in 0..5_000 {
+            let com = v(0.8 * rng.next() + 0.15, 0.7 * rng.next());
+            let vel = v(1.0 * rng.next(), 1.0 * rng.next());
+            let scale = 0.1 * capture_point_gain(omega, dt);
+            let acc = v(scale * rng.next(), scale * rng.next());
+            let rows = capture_point_bounds_approaching(&poly, com, vel, omega, dt, rate, &mut normals, &mut upper).expect("rows");
+            let xi = com + vel / omega;
+            let xi_next = next_tick_capture_point(com, vel, acc, omega, dt);
+            for i in 0..rows {
+                let (n, d) = poly.half_plane(i);
+                let required = (1.0 - rate * dt) * (d - n.dot(&xi));
+                let kept = d - n.dot(&xi_next);
+                if (kept - required).abs() < 1e-9 {
+                    continue;
+                }
+                let row_holds = normals[i].dot(&acc) <= upper[i];
+                assert_eq!(row_holds, kept > required, "rate {rate}, edge {i}: kept {kept}, required {required}");
+                if row_holds { held += 1 } else { broken += 1 }
+            }
+        }
+    }
+    assert!(held > 1000 && broken > 1000, "both outcomes must occur: {held} held, {broken} broken");
+
+    let (com, vel) = (v(0.3, 0.1), v(0.4, -0.2));
+    let mut paper = [0.0; MAX_VERTICES];
+    capture_point_bounds(&poly, com, vel, omega, dt, &mut normals, &mut paper).expect("rows");
+    for rate in [1.0 / dt, f64::INFINITY] {
+        capture_point_bounds_approaching(&poly, com, vel, omega, dt, rate, &mut normals, &mut upper).expect("rows");
+        assert_eq!(&upper[..poly.edge_count()], &paper[..poly.edge_count()]);
+    }
+    for rate in [0.0, -1.0, f64::NAN] {
+        assert!(matches!(
+            capture_point_bounds_approaching(&poly, com, vel, omega, dt, rate, &mut normals, &mut upper),
+            Err(BalanceError::InvalidParameter { .. })
+        ));
+    }
 }

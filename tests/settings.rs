@@ -40,6 +40,16 @@ fn a_frame_that_does_not_exist_names_its_line() {
 }
 
 #[test]
+fn a_capture_point_approach_gain_must_be_positive() {
+    let message = refused("[[levels]]\ntasks = [{ kind = \"capture-point\", polygon = \"support\", approach_gain = 0.0 }]\n");
+    assert!(message.contains("line 2") && message.contains("approach_gain"), "{message}");
+    // `inf` is accepted: the paper's row exactly.
+    let text = "[[levels]]\ntasks = [{ kind = \"capture-point\", polygon = \"support\", approach_gain = inf }]\n";
+    let settings = ControllerSettings::from_toml_str(text, Path::new("cp.toml")).unwrap();
+    assert!(Controller::new(&common::hrp2(), settings).is_ok());
+}
+
+#[test]
 fn a_typo_in_a_key_names_its_line() {
     let message = refused("[hard]\nfriction_coeficient = 0.5\n[[levels]]\ntasks = [{ kind = \"posture\", kp = 1.0 }]\n");
     assert!(message.contains("line 2") && message.contains("friction_coeficient"), "{message}");

@@ -128,6 +128,46 @@ pub fn capture_point_bounds(
     Ok(rows)
 }
 
+/// [`capture_point_bounds`] with the capture point closing on each edge at a
+/// bounded rate: with the margin `eᵢ = dᵢ − nᵢ·ξ` (m, ξ = r_c + ṙ_c/ω), the
+/// rows ask for a next-tick margin `eᵢ⁺ ≥ (1 − λΔt) eᵢ`, λ =
+/// `approach_rate` (1/s), a discrete first-order barrier `nᵢ·ξ̇ ≤ λ eᵢ`.
+/// Inside the polygon the rows are tighter than (13)–(16) and still keep
+/// ξ⁺ inside; outside (eᵢ < 0) they ask ξ to come back at the rate λ
+/// instead of within one tick. `approach_rate ≥ 1/Δt` (or +∞) gives
+/// [`capture_point_bounds`] exactly.
+///
+/// # Errors
+/// Those of [`capture_point_bounds`], and
+/// [`BalanceError::InvalidParameter`] unless `approach_rate > 0` (+∞
+/// allowed).
+#[allow(clippy::too_many_arguments)]
+pub fn capture_point_bounds_approaching(
+    polygon: &ConvexPolygon,
+    com: Vector2<f64>,
+    com_velocity: Vector2<f64>,
+    omega: f64,
+    dt: f64,
+    approach_rate: f64,
+    normals_out: &mut [Vector2<f64>],
+    upper_out: &mut [f64],
+) -> Result<usize, BalanceError> {
+    if !(approach_rate > 0.0) {
+        return Err(BalanceError::InvalidParameter { name: "approach_rate", value: approach_rate, reason: "must be > 0 (+inf allowed)" });
+    }
+    let rows = capture_point_bounds(polygon, com, com_velocity, omega, dt, normals_out, upper_out)?;
+    let keep = (1.0 - approach_rate * dt).max(0.0);
+    if keep > 0.0 {
+        let k_a = capture_point_gain(omega, dt);
+        let xi = com + com_velocity / omega;
+        for i in 0..rows {
+            let (n, d) = polygon.half_plane(i);
+            upper_out[i] -= k_a * keep * (d - n.dot(&xi));
+        }
+    }
+    Ok(rows)
+}
+
 /// CoM-in-polygon rows: a one-step-predicted, critically damped "wall" on
 /// each edge.
 ///

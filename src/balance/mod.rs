@@ -16,7 +16,7 @@ pub mod lip;
 pub mod polygon;
 
 pub use capture_point_rows::{
-    capture_point_bounds, capture_point_gain, com_position_bounds, next_tick_capture_point,
+    capture_point_bounds, capture_point_bounds_approaching, capture_point_gain, com_position_bounds, next_tick_capture_point,
     next_tick_com,
 };
 pub use lip::LinearInvertedPendulum;

@@ -312,7 +312,9 @@ impl Controller {
             let mut tasks: Vec<Box<dyn Task>> = Vec::new();
             for (t, task) in level.tasks.iter().enumerate() {
                 let built: Box<dyn Task> = match task.get_ref() {
-                    TaskSettings::CapturePoint { polygon } => Box::new(CapturePointTask::new(choice(*polygon))),
+                    TaskSettings::CapturePoint { polygon, approach_gain } => Box::new(
+                        CapturePointTask::new(choice(*polygon)).with_approach_gain(approach_gain.unwrap_or(crate::tasks::DEFAULT_APPROACH_GAIN)),
+                    ),
                     TaskSettings::ComPolygon { polygon, kp, kv } => Box::new(ComPolygonTask::new(choice(*polygon), gains(*kp, *kv))),
                     TaskSettings::Com { axes, kp, kv, offset } => {
                         let mask = parse_axes(axes).map_err(SettingsError::Check)?;

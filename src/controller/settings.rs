@@ -39,7 +39,10 @@ pub enum PolygonName {
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum TaskSettings {
     /// The capture point inside a polygon (inequality, one row per edge).
-    CapturePoint { polygon: PolygonName },
+    /// `approach_gain` (dimensionless, default
+    /// [`crate::tasks::DEFAULT_APPROACH_GAIN`]) bounds how fast ξ may close
+    /// on an edge, in units of ω; `inf` gives the paper's row exactly.
+    CapturePoint { polygon: PolygonName, approach_gain: Option<f64> },
     /// The CoM inside a polygon (inequality with a braking wall).
     ComPolygon { polygon: PolygonName, kp: f64, kv: Option<f64> },
     /// The CoM held at its initial position (plus `offset`, m) on `axes` ("xy", "xyz", ...).
@@ -246,7 +249,13 @@ impl ControllerSettings {
         let at = |message: String| self.error_at(span.clone(), message);
         let kv_check = |kv: &Option<f64>| kv.map(|kv| self.check_gain(&span, "kv", kv, false)).transpose();
         match task {
-            TaskSettings::CapturePoint { .. } => {}
+            TaskSettings::CapturePoint { approach_gain, .. } => {
+                if let Some(gain) = approach_gain {
+                    if !(*gain > 0.0) {
+                        return Err(at(format!("approach_gain must be > 0 (inf for the paper's row), got {gain}")));
+                    }
+                }
+            }
             TaskSettings::ComPolygon { kp, kv, .. } | TaskSettings::SwingFoot { kp, kv } => {
                 self.check_gain(&span, "kp", *kp, true)?;
                 kv_check(kv)?;

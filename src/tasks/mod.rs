@@ -13,7 +13,7 @@ mod frame;
 mod posture;
 mod user;
 
-pub use capture_point::CapturePointTask;
+pub use capture_point::{CapturePointTask, DEFAULT_APPROACH_GAIN};
 pub use com::{ComPolygonTask, ComTask, PolygonChoice};
 pub use frame::{FramePart, FrameTask};
 pub use posture::PostureTask;
