@@ -508,6 +508,36 @@ impl SteppingMachine {
         }
     }
 
+    /// Vertices (world, m, counter-clockwise) of the region the swing sole's
+    /// frame origin may land in while swinging: the set the swing target is
+    /// clamped to (see [`SteppingMachine::update`]), {lateral offset on the
+    /// swing foot's side ≥ `min_foot_separation`} ∩ {distance ≤
+    /// `max_step_length`} around the stance sole, with its arc replaced by
+    /// inscribed chords (so every vertex, and so the whole polygon, is
+    /// reachable). Meaningful while swinging; in double support it returns
+    /// the region for the last swing side. Returns the number of vertices
+    /// written ([`LANDING_REGION_VERTICES`]).
+    pub fn landing_region(
+        &self,
+        stance_origin: Vector2<f64>,
+        stance_yaw: f64,
+        out: &mut [Vector2<f64>; LANDING_REGION_VERTICES],
+    ) -> usize {
+        let (s, c) = stance_yaw.sin_cos();
+        let length = self.settings.max_step_length;
+        let first = (self.settings.min_foot_separation / length).asin();
+        let span = std::f64::consts::PI - 2.0 * first;
+        for (i, vertex) in out.iter_mut().enumerate() {
+            // Angles from the stance sole's forward axis toward the swing
+            // side; listed so that the loop runs counter-clockwise in world.
+            let k = if self.swing_side > 0.0 { i } else { LANDING_REGION_VERTICES - 1 - i };
+            let angle = first + span * k as f64 / (LANDING_REGION_VERTICES - 1) as f64;
+            let local = Vector2::new(length * angle.cos(), self.swing_side * length * angle.sin());
+            *vertex = stance_origin + Vector2::new(c * local.x - s * local.y, s * local.x + c * local.y);
+        }
+        LANDING_REGION_VERTICES
+    }
+
     /// The sole to lift: the one closest to ξ (the paper's rule), unless the
     /// foot rules keep it from getting near ξ while the other sole can get
     /// at least `SWING_CHOICE_TOLERANCE` nearer (ξ leaving sideways, past
@@ -550,6 +580,9 @@ impl SteppingMachine {
         origin + Vector2::new(c * clamped.x - s * clamped.y, s * clamped.x + c * clamped.y)
     }
 }
+
+/// Vertices of [`SteppingMachine::landing_region`].
+pub const LANDING_REGION_VERTICES: usize = 5;
 
 /// How much nearer to ξ the far sole must be able to land before it is
 /// chosen over the closest one, m.

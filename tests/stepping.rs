@@ -499,3 +499,40 @@ fn a_capture_point_leaving_sideways_past_the_far_foot_lifts_the_foot_that_can_re
     let command = machine.update(&inputs);
     assert_eq!(command.in_contact, [false, true], "the right sole (0) must lift");
 }
+
+#[test]
+fn every_vertex_of_the_landing_region_is_a_target_the_machine_accepts() {
+    // Right sole lifts (ξ ahead-right); the landing region around the left
+    // stance sole must be made of points the swing target reaches unclamped,
+    // for a stance sole at yaw 0 and turned by 0.4 rad.
+    for yaw in [0.0, 0.4] {
+        let settings = SteppingSettings { min_double_support_time: 0.0, ..SteppingSettings::default() };
+        let mut machine = SteppingMachine::new(settings).unwrap();
+        let soles = [Vector3::new(0.0, -0.095, 0.0), Vector3::new(0.0, 0.095, 0.0)];
+        let support = double_support(&soles);
+        let mut inputs = StepInputs {
+            time: 0.0,
+            capture_point: v2(0.3, -0.1),
+            sole_positions: soles,
+            sole_yaw: [yaw, yaw],
+            sole_normal_forces: [290.0, 290.0],
+            support_polygon: &support,
+        };
+        assert_eq!(machine.update(&inputs).in_contact, [false, true]);
+        let mut region = [Vector2::zeros(); stepstack::stepping::LANDING_REGION_VERTICES];
+        machine.landing_region(soles[LEFT].xy(), yaw, &mut region);
+        for vertex in region {
+            let local = vertex - soles[LEFT].xy();
+            let (s, c) = (yaw as f64).sin_cos();
+            let lateral = -s * local.x + c * local.y;
+            assert!(lateral <= -settings.min_foot_separation + 1e-12, "vertex {vertex} on the wrong side");
+            assert!(local.norm() <= settings.max_step_length + 1e-12, "vertex {vertex} out of reach");
+            inputs.time += 0.001;
+            inputs.capture_point = vertex;
+            let target = machine.update(&inputs).swing.expect("swinging").position.xy();
+            assert!((target - vertex).norm() < 1e-9, "yaw {yaw}: vertex {vertex} moved to {target}");
+        }
+        let polygon = ConvexPolygon::convex_hull(&region).expect("a proper polygon");
+        assert!(polygon.area() > 0.1, "area {}", polygon.area());
+    }
+}

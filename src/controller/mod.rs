@@ -25,7 +25,7 @@ use crate::balance::{ConvexPolygon, MAX_HULL_POINTS};
 use crate::hqp::{HierarchicalQp, HqpStatus, Level, LevelStatus};
 use crate::robot::{Robot, RobotData, RobotError};
 use crate::runner::Measurement;
-use crate::stepping::{StepInputs, StepPhase, SteppingMachine};
+use crate::stepping::{StepInputs, StepPhase, SteppingMachine, LANDING_REGION_VERTICES};
 use crate::tasks::{
     CapturePointTask, ComPolygonTask, ComTask, FramePart, FrameTask, Gains, MinimumJerkLine, PolygonChoice, PostureTask,
     Reference3, Task, TaskContext, TaskRows,
@@ -130,6 +130,10 @@ pub struct Controller {
     /// The support polygon shrunk by the margin, for the balance tasks.
     task_support_polygon: ConvexPolygon,
     extended_polygon: ConvexPolygon,
+    /// While a sole swings: the stance sole together with the footprint of
+    /// every place the swing sole may land, clipped to the extended polygon
+    /// (ξ must not go where no step can follow it).
+    step_polygon: Option<ConvexPolygon>,
     extended_reach: (f64, f64, f64),
     last_tau: Vec<f64>,
     have_last_tau: bool,
@@ -188,6 +192,7 @@ impl Controller {
             support_polygon: placeholder_polygon(),
             task_support_polygon: placeholder_polygon(),
             extended_polygon: placeholder_polygon(),
+            step_polygon: None,
             extended_reach,
             last_tau: vec![0.0; nu],
             have_last_tau: false,
@@ -433,6 +438,32 @@ impl Controller {
         }
     }
 
+    /// Hull of the stance sole's corners and the swing sole's footprint at
+    /// every vertex of the machine's landing region, clipped to the extended
+    /// polygon; `None` if that is degenerate (the extended polygon is used).
+    fn landing_polygon(&self, machine: &SteppingMachine, swing: usize) -> Option<ConvexPolygon> {
+        let stance = 1 - swing;
+        let stance_frame = &self.model.frames[self.model.sole_frame(stance)];
+        let yaw = stance_frame.rotation[(1, 0)].atan2(stance_frame.rotation[(0, 0)]);
+        let mut region = [Vector2::zeros(); LANDING_REGION_VERTICES];
+        machine.landing_region(stance_frame.position.xy(), yaw, &mut region);
+        let swing_origin = self.model.frames[self.model.sole_frame(swing)].position.xy();
+        let mut points = [Vector2::zeros(); MAX_HULL_POINTS];
+        let mut count = 0;
+        for c in 0..CORNERS {
+            points[count] = self.hard.corner_positions[stance * CORNERS + c].xy();
+            count += 1;
+        }
+        for vertex in region {
+            for c in 0..CORNERS {
+                points[count] = vertex + (self.hard.corner_positions[swing * CORNERS + c].xy() - swing_origin);
+                count += 1;
+            }
+        }
+        let reachable = ConvexPolygon::convex_hull(&points[..count]).ok()?;
+        reachable.intersection(&self.extended_polygon).ok()
+    }
+
     fn fallback(&mut self, qvel: &[f64], tau: &mut [f64]) {
         // Hold the last good torques, damped by the measured joint speeds
         // when they are finite: the safest thing without a model solution.
@@ -493,6 +524,7 @@ impl Controller {
 
         let mut swing = None;
         let mut phase = StepPhase::DoubleSupport;
+        let mut contact_changed = false;
         if let Some(machine) = self.stepping.as_mut() {
             let yaw = |r: &Matrix3<f64>| r[(1, 0)].atan2(r[(0, 0)]);
             let inputs = StepInputs {
@@ -517,6 +549,7 @@ impl Controller {
                 }
                 self.in_contact = command.in_contact;
                 self.update_polygons();
+                contact_changed = true;
             }
             if let Some(since) = self.settling_since {
                 let reach = &self.settings.extended_polygon;
@@ -526,7 +559,17 @@ impl Controller {
                 }
             }
         }
-        let extended_for_tasks = if self.settling_since.is_some() { &self.task_support_polygon } else { &self.extended_polygon };
+        if contact_changed {
+            self.step_polygon = match (&self.stepping, swing) {
+                (Some(machine), Some((sole, _))) => self.landing_polygon(machine, sole),
+                _ => None,
+            };
+        }
+        let extended_for_tasks = if self.settling_since.is_some() {
+            &self.task_support_polygon
+        } else {
+            self.step_polygon.as_ref().unwrap_or(&self.extended_polygon)
+        };
 
         let Some(hqp) = self.hqp.as_mut() else { unreachable!("built above") };
         self.hard.fill(&robot, &self.model, measurement.qpos, self.period, self.in_contact, hqp.level_mut(0));
@@ -607,7 +650,7 @@ impl Controller {
         self.balance.omega = omega;
         self.balance.support_polygon = self.support_polygon;
         self.balance.task_support_polygon = self.task_support_polygon;
-        self.balance.extended_polygon = self.extended_polygon;
+        self.balance.extended_polygon = self.step_polygon.unwrap_or(self.extended_polygon);
         self.balance.settling = self.settling_since.is_some();
         self.balance.in_contact = self.in_contact;
         self.balance.phase = phase;
