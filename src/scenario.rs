@@ -88,7 +88,7 @@ impl Default for ReachSettings {
             hand_kp: 100.0,
             posture_kp: 20.0,
             trunk_kp: 100.0,
-            hand_max_error: 0.15,
+            hand_max_error: 0.3,
             com_polygon_kp: 10.0,
             com_damping: 5.0,
             swing_kp: 1000.0,
@@ -98,10 +98,11 @@ impl Default for ReachSettings {
 }
 
 /// Default ball: straight ahead on the hand's side (0.25 m off the middle),
-/// at 1.0 m, 0.9 m ahead of where the hand starts: about 0.3 m beyond the
-/// arm's reach from the shoulder, so one step is needed.
+/// at 1.0 m, 1.1 m ahead of where the hand starts: beyond what the arm
+/// reaches with the chest turned and the body leaning (the `cp` mode stops
+/// about 12 cm short), so one step is needed.
 pub fn default_ball(hand_start: Vector3<f64>) -> Vector3<f64> {
-    Vector3::new(hand_start.x + 0.90, 0.25 * hand_start.y.signum(), 1.0)
+    Vector3::new(hand_start.x + 1.10, 0.25 * hand_start.y.signum(), 1.0)
 }
 
 /// The task stack of a mode.
@@ -143,14 +144,17 @@ pub fn stack(mode: Mode, settings: &ReachSettings, ball: Vector3<f64>) -> Contro
     if mode != Mode::CpStep {
         base.stepping = None;
     }
-    // The chest kept at its initial orientation above the hand: reaching far must
-    // then come from the legs and a step, as in the paper's snapshots, not
-    // from folding the robot over at the waist.
+    // The chest kept upright (roll and pitch) above the hand: reaching far
+    // must then come from the legs and a step, as in the paper's snapshots,
+    // not from folding the robot over at the waist. Its yaw is left free:
+    // the shoulders turn toward a ball off to the side instead of the arm
+    // being stretched across the body into singular poses (with the yaw
+    // held, 34 of 90 balls of the README's grid were reached, 72 without).
     // The CoM height is held too (the LIP's constant-height assumption), so
     // the hand's pull cannot fold the legs.
     levels.push(LevelSettings {
         tasks: vec![
-            toml::Spanned::new(0..0, TaskSettings::Trunk { kp: settings.trunk_kp, kv: None, axes: None }),
+            toml::Spanned::new(0..0, TaskSettings::Trunk { kp: settings.trunk_kp, kv: None, axes: Some("xy".into()) }),
             toml::Spanned::new(0..0, TaskSettings::Com { axes: "z".into(), kp: settings.trunk_kp, kv: None, offset: None }),
         ],
     });

@@ -70,20 +70,21 @@ fn the_same_with_the_left_hand_and_a_ball_ahead_and_to_the_left() {
 
 #[test]
 fn targets_across_the_front_half_space_are_reached_with_a_step_chosen_from_the_cp() {
-    // Balls ahead, diagonal, in the middle, high and low, beyond the arm's
-    // reach; the foot that steps is chosen by the machine from ξ. (Known
-    // failures, kept out of this list and named in the README: a cross-body
-    // ball, a far low ball, one that needs two steps, and the left hand's
-    // (0.9, 0.45, 0.9).)
+    // Balls ahead, diagonal, across the body, far off to the side, high and
+    // low, each beyond what the arm reaches without a step (the full map of
+    // the front half-space, with the targets that still fail, is in the
+    // README); the foot that steps is chosen by the machine from ξ.
     let cases = [
-        ("right", Vector3::new(0.9, -0.45, 0.9)),
-        ("right", Vector3::new(0.95, 0.0, 1.1)),
-        ("right", Vector3::new(0.8, -0.45, 1.0)),
-        ("right", Vector3::new(0.85, -0.25, 1.2)),
+        ("right", Vector3::new(1.1, 0.0, 1.0)),
+        ("right", Vector3::new(1.05, 0.3, 1.0)),
         ("right", Vector3::new(0.9, -0.6, 1.0)),
-        ("left", Vector3::new(0.95, 0.0, 1.1)),
-        ("left", Vector3::new(0.9, 0.6, 1.0)),
-        ("left", Vector3::new(0.85, 0.25, 1.2)),
+        ("right", Vector3::new(1.05, -0.3, 0.8)),
+        ("right", Vector3::new(1.1, 0.0, 1.2)),
+        ("right", Vector3::new(1.25, 0.0, 1.0)),
+        ("left", Vector3::new(1.1, 0.3, 1.2)),
+        ("left", Vector3::new(1.05, -0.3, 1.0)),
+        ("left", Vector3::new(0.95, 0.6, 1.0)),
+        ("left", Vector3::new(0.95, 0.0, 0.8)),
     ];
     for (hand, ball) in cases {
         let report = reach(Mode::CpStep, hand, Some(ball));
