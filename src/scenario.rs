@@ -149,7 +149,7 @@ pub fn stack(mode: Mode, settings: &ReachSettings, ball: Vector3<f64>) -> Contro
     // not from folding the robot over at the waist. Its yaw is left free:
     // the shoulders turn toward a ball off to the side instead of the arm
     // being stretched across the body into singular poses (with the yaw
-    // held, 34 of 90 balls of the README's grid were reached, 72 without).
+    // held, 34 of 90 balls 0.75 to 1.05 m ahead were reached, 72 without).
     // The CoM height is held too (the LIP's constant-height assumption), so
     // the hand's pull cannot fold the legs.
     levels.push(LevelSettings {
