@@ -1,0 +1,92 @@
+//! Where in the front half-space the `cp-step` reach works: runs the
+//! paper's experiment for a grid of balls and both hands and prints one
+//! line per ball and a summary by number of steps.
+//!
+//! ```text
+//! cargo run --release --example reach_map                 # x = 0.75 … 1.25 m
+//! cargo run --release --example reach_map -- 0.95 1.1     # chosen x values, m
+//! ```
+//!
+//! A ball counts as reached when the robot stays up, the hand ends within
+//! 2 cm of it and the CoM has come to rest (< 2 cm/s), the issue's criteria.
+//! Runs are spread over the machine's cores.
+
+use std::error::Error;
+use std::sync::{Arc, Mutex};
+
+use nalgebra::Vector3;
+use stepstack::robot::Robot;
+use stepstack::scenario::{run_reach, Mode, ReachReport, ReachSettings};
+
+/// Lateral positions (m, world y) and heights (m) of the grid.
+const LATERAL: [f64; 5] = [-0.6, -0.3, 0.0, 0.3, 0.6];
+const HEIGHT: [f64; 3] = [0.8, 1.0, 1.2];
+
+fn main() -> Result<(), Box<dyn Error>> {
+    let ahead: Vec<f64> = std::env::args().skip(1).map(|a| a.parse::<f64>()).collect::<Result<_, _>>()?;
+    let ahead = if ahead.is_empty() { vec![0.75, 0.9, 0.95, 1.05, 1.1, 1.25] } else { ahead };
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("mjcf/hrp2_like.toml");
+    let robot = Arc::new(Robot::from_description_file(file)?);
+
+    let mut balls = Vec::new();
+    for hand in ["right", "left"] {
+        for &x in &ahead {
+            for y in LATERAL {
+                for z in HEIGHT {
+                    balls.push((hand, Vector3::new(x, y, z)));
+                }
+            }
+        }
+    }
+    let queue = Arc::new(Mutex::new(balls.iter().copied().enumerate().collect::<Vec<_>>()));
+    let results = Arc::new(Mutex::new(Vec::new()));
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let handles: Vec<_> = (0..workers)
+        .map(|_| {
+            let (queue, results, robot) = (Arc::clone(&queue), Arc::clone(&results), Arc::clone(&robot));
+            std::thread::spawn(move || loop {
+                let next = queue.lock().map(|mut q| q.pop()).unwrap_or(None);
+                let Some((index, (hand, ball))) = next else { break };
+                let settings = ReachSettings { mode: Mode::CpStep, hand: hand.into(), ball: Some(ball), ..Default::default() };
+                let report = run_reach(&robot, &settings, |_| {}).map_err(|e| e.to_string());
+                if let Ok(mut results) = results.lock() {
+                    results.push((index, report));
+                }
+            })
+        })
+        .collect();
+    for handle in handles {
+        handle.join().map_err(|_| "a worker thread panicked")?;
+    }
+    let mut results = std::mem::take(&mut *results.lock().map_err(|_| "results lock poisoned")?);
+    results.sort_by_key(|(index, _)| *index);
+
+    // By number of steps taken: [reached, stood but missed, fell].
+    let mut by_steps = [[0usize; 3]; 4];
+    println!("hand   ball (x, y, z) m       steps  outcome");
+    for (index, report) in &results {
+        let (hand, ball) = balls[*index];
+        let report = report.as_ref().map_err(|e| format!("{hand} hand, ball {ball:?}: {e}"))?;
+        let steps = report.timeline.touchdowns.len();
+        let (column, outcome) = classify(report);
+        by_steps[steps.min(3)][column] += 1;
+        println!("{hand:<6} ({:5.2}, {:5.2}, {:4.2})  {steps:>5}  {outcome}", ball.x, ball.y, ball.z);
+    }
+    println!("\nsteps  reached  missed (stood)  fell");
+    for (steps, [reached, missed, fell]) in by_steps.iter().enumerate() {
+        let label = if steps == 3 { "3+".to_string() } else { steps.to_string() };
+        println!("{label:>5}  {reached:>7}  {missed:>14}  {fell:>4}");
+    }
+    Ok(())
+}
+
+fn classify(report: &ReachReport) -> (usize, String) {
+    if let Some(fall) = &report.timeline.fall {
+        return (2, format!("fell at {:.2} s", fall.time));
+    }
+    if report.final_hand_distance < 0.02 && report.final_com_speed < 0.02 {
+        (0, format!("reached ({:.1} mm)", report.final_hand_distance * 1e3))
+    } else {
+        (1, format!("missed by {:.1} mm, CoM at {:.1} mm/s", report.final_hand_distance * 1e3, report.final_com_speed * 1e3))
+    }
+}
