@@ -199,7 +199,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             let settings = ReachSettings { mode: mode.into(), hand, ball, duration, step_height, controller, ..Default::default() };
             // Builds (and so validates) the stack the run will use.
             let check_ball = ball.unwrap_or_else(|| Vector3::new(1.0, 0.0, 1.0));
-            Controller::new(&robot, stepstack::scenario::stack(settings.mode, &settings, check_ball)).map_err(|e| e.to_string())?;
+            Controller::new(&robot, stepstack::scenario::stack(&robot, settings.mode, &settings, check_ball)).map_err(|e| e.to_string())?;
             let film = if video { Film::Video } else if frames { Film::Frames } else { Film::None };
             if film != Film::None {
                 stepstack::sim::render::offscreen_available().map_err(|e| e.to_string())?;

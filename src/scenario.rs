@@ -9,7 +9,7 @@ use crate::controller::{Controller, ControllerError, ControllerSettings, LevelSe
 use crate::robot::Robot;
 use crate::runner::{Fall, RunEnd, Simulation};
 use crate::sim::SimError;
-use crate::stepping::StepEvent;
+use crate::stepping::{StepEvent, SteppingSettings};
 
 /// The shipped standing stack (CoM, trunk, posture).
 pub const STANDING_STACK: &str = include_str!("../examples/stacks/standing.toml");
@@ -105,8 +105,9 @@ pub fn default_ball(hand_start: Vector3<f64>) -> Vector3<f64> {
     Vector3::new(hand_start.x + 1.10, 0.25 * hand_start.y.signum(), 1.0)
 }
 
-/// The task stack of a mode.
-pub fn stack(mode: Mode, settings: &ReachSettings, ball: Vector3<f64>) -> ControllerSettings {
+/// The task stack of a mode for `robot` (its foot rules set the stepping
+/// defaults when the settings give no `[stepping]` table).
+pub fn stack(robot: &Robot, mode: Mode, settings: &ReachSettings, ball: Vector3<f64>) -> ControllerSettings {
     let mut base = settings.controller.clone().unwrap_or_else(|| ControllerSettings {
         hard: Default::default(),
         hqp: Default::default(),
@@ -136,7 +137,7 @@ pub fn stack(mode: Mode, settings: &ReachSettings, ball: Vector3<f64>) -> Contro
         Mode::CpStep => {
             levels.push(task(TaskSettings::CapturePoint { polygon: PolygonName::Extended, approach_gain: None }));
             levels.push(task(TaskSettings::SwingFoot { kp: settings.swing_kp, kv: None }));
-            let mut stepping = base.stepping.unwrap_or_default();
+            let mut stepping = base.stepping.unwrap_or_else(|| SteppingSettings::for_robot(&robot.description.stepping));
             stepping.step_height = settings.step_height;
             base.stepping = Some(stepping);
         }
@@ -257,7 +258,7 @@ pub fn run_reach(
         return Err(ScenarioError::Invalid(format!("the ball at z = {} m is inside the floor", ball.z)));
     }
     place_ball(&mut simulation, ball);
-    let mut controller = Controller::new(robot, stack(settings.mode, settings, ball))?;
+    let mut controller = Controller::new(robot, stack(robot, settings.mode, settings, ball))?;
 
     let dt = robot.model.timestep();
     let steps = (settings.duration / dt).round() as u64;

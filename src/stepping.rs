@@ -101,6 +101,12 @@ impl Default for SteppingSettings {
 }
 
 impl SteppingSettings {
+    /// The defaults with the foot rules of a robot description: its
+    /// `min_foot_separation` and `max_step_length`.
+    pub fn for_robot(reach: &crate::robot::StepReachDescription) -> Self {
+        Self { min_foot_separation: reach.min_foot_separation, max_step_length: reach.max_step_length, ..Self::default() }
+    }
+
     /// Checks every field's range.
     ///
     /// # Errors

@@ -26,7 +26,7 @@ fn count_allocations_per_tick(stack: &str, ticks: usize) -> (usize, usize) {
         let hand = robot.hands[0].site;
         let probe = Simulation::new(&robot).unwrap();
         let ball = default_ball(nalgebra::Vector3::from(probe.data().site_position(hand)));
-        scenario_stack(Mode::CpStep, &reach, ball)
+        scenario_stack(&robot, Mode::CpStep, &reach, ball)
     } else {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/stacks").join(stack);
         ControllerSettings::from_file(path).unwrap()
