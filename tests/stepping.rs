@@ -523,7 +523,7 @@ fn every_vertex_of_the_landing_region_is_a_target_the_machine_accepts() {
         machine.landing_region(soles[LEFT].xy(), yaw, &mut region);
         for vertex in region {
             let local = vertex - soles[LEFT].xy();
-            let (s, c) = (yaw as f64).sin_cos();
+            let (s, c) = yaw.sin_cos();
             let lateral = -s * local.x + c * local.y;
             assert!(lateral <= -settings.min_foot_separation + 1e-12, "vertex {vertex} on the wrong side");
             assert!(local.norm() <= settings.max_step_length + 1e-12, "vertex {vertex} out of reach");

@@ -152,7 +152,7 @@ pub fn capture_point_bounds_approaching(
     normals_out: &mut [Vector2<f64>],
     upper_out: &mut [f64],
 ) -> Result<usize, BalanceError> {
-    if !(approach_rate > 0.0) {
+    if approach_rate.is_nan() || approach_rate <= 0.0 {
         return Err(BalanceError::InvalidParameter { name: "approach_rate", value: approach_rate, reason: "must be > 0 (+inf allowed)" });
     }
     let rows = capture_point_bounds(polygon, com, com_velocity, omega, dt, normals_out, upper_out)?;
@@ -160,9 +160,9 @@ pub fn capture_point_bounds_approaching(
     if keep > 0.0 {
         let k_a = capture_point_gain(omega, dt);
         let xi = com + com_velocity / omega;
-        for i in 0..rows {
+        for (i, upper) in upper_out.iter_mut().enumerate().take(rows) {
             let (n, d) = polygon.half_plane(i);
-            upper_out[i] -= k_a * keep * (d - n.dot(&xi));
+            *upper -= k_a * keep * (d - n.dot(&xi));
         }
     }
     Ok(rows)

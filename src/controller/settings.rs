@@ -251,7 +251,7 @@ impl ControllerSettings {
         match task {
             TaskSettings::CapturePoint { approach_gain, .. } => {
                 if let Some(gain) = approach_gain {
-                    if !(*gain > 0.0) {
+                    if gain.is_nan() || *gain <= 0.0 {
                         return Err(at(format!("approach_gain must be > 0 (inf for the paper's row), got {gain}")));
                     }
                 }
