@@ -444,7 +444,7 @@ impl Controller {
     fn landing_polygon(&self, machine: &SteppingMachine, swing: usize) -> Option<ConvexPolygon> {
         let stance = 1 - swing;
         let stance_frame = &self.model.frames[self.model.sole_frame(stance)];
-        let yaw = stance_frame.rotation[(1, 0)].atan2(stance_frame.rotation[(0, 0)]);
+        let yaw = yaw_of(&stance_frame.rotation);
         let mut region = [Vector2::zeros(); LANDING_REGION_VERTICES];
         machine.landing_region(stance_frame.position.xy(), yaw, &mut region);
         let swing_origin = self.model.frames[self.model.sole_frame(swing)].position.xy();
@@ -526,12 +526,11 @@ impl Controller {
         let mut phase = StepPhase::DoubleSupport;
         let mut contact_changed = false;
         if let Some(machine) = self.stepping.as_mut() {
-            let yaw = |r: &Matrix3<f64>| r[(1, 0)].atan2(r[(0, 0)]);
             let inputs = StepInputs {
                 time: measurement.time,
                 capture_point,
                 sole_positions,
-                sole_yaw: [yaw(&self.model.frames[0].rotation), yaw(&self.model.frames[1].rotation)],
+                sole_yaw: [yaw_of(&self.model.frames[0].rotation), yaw_of(&self.model.frames[1].rotation)],
                 sole_normal_forces: sole_forces,
                 support_polygon: &self.support_polygon,
             };
@@ -672,6 +671,11 @@ impl Controller {
     }
 }
 
+/// Heading of a frame about world z, rad (its x axis projected on the ground).
+fn yaw_of(rotation: &Matrix3<f64>) -> f64 {
+    rotation[(1, 0)].atan2(rotation[(0, 0)])
+}
+
 fn choice(polygon: PolygonName) -> PolygonChoice {
     match polygon {
         PolygonName::Support => PolygonChoice::Support,
@@ -689,7 +693,7 @@ impl SwingFootTask {
     fn new(model: &RobotData, gains: Gains) -> SwingFootTask {
         let make = |s: usize| {
             let frame = &model.frames[model.sole_frame(s)];
-            let yaw = frame.rotation[(1, 0)].atan2(frame.rotation[(0, 0)]);
+            let yaw = yaw_of(&frame.rotation);
             let flat = *nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw).matrix();
             let mut task = FrameTask::new("swing-foot", model.sole_frame(s), FramePart::Pose, gains, Box::new(Reference3::fixed(frame.position)))
                 .with_orientation_reference(flat);
