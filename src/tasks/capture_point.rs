@@ -24,6 +24,8 @@ pub struct CapturePointTask {
 pub const DEFAULT_APPROACH_GAIN: f64 = 1.0;
 
 impl CapturePointTask {
+    /// The paper's rows (approach gain ∞) on `polygon`; the controller's
+    /// stacks add [`DEFAULT_APPROACH_GAIN`] unless the settings say otherwise.
     pub fn new(polygon: PolygonChoice) -> CapturePointTask {
         CapturePointTask {
             polygon,
