@@ -72,6 +72,11 @@ pub struct ReachSettings {
     pub com_damping: f64,
     /// Stiffness of the swing-foot task, 1/s².
     pub swing_kp: f64,
+    /// The swing foot's position error is shortened to this, m: a foot far
+    /// from its target asks for at most `swing_kp`·`swing_max_error`
+    /// (100 m/s² by default) instead of an acceleration whose reaction
+    /// throws the trunk about.
+    pub swing_max_error: f64,
     /// Base controller settings (hard level, solver, polygons, stepping
     /// timing); when they hold no task levels the mode's stack is used.
     pub controller: Option<ControllerSettings>,
@@ -92,6 +97,7 @@ impl Default for ReachSettings {
             com_polygon_kp: 10.0,
             com_damping: 5.0,
             swing_kp: 1000.0,
+            swing_max_error: 0.1,
             controller: None,
         }
     }
@@ -136,7 +142,7 @@ pub fn stack(robot: &Robot, mode: Mode, settings: &ReachSettings, ball: Vector3<
         Mode::Cp => levels.push(task(TaskSettings::CapturePoint { polygon: PolygonName::Support, approach_gain: None })),
         Mode::CpStep => {
             levels.push(task(TaskSettings::CapturePoint { polygon: PolygonName::Extended, approach_gain: None }));
-            levels.push(task(TaskSettings::SwingFoot { kp: settings.swing_kp, kv: None }));
+            levels.push(task(TaskSettings::SwingFoot { kp: settings.swing_kp, kv: None, max_error: Some(settings.swing_max_error) }));
             let mut stepping = base.stepping.unwrap_or_else(|| SteppingSettings::for_robot(&robot.description.stepping));
             stepping.step_height = settings.step_height;
             base.stepping = Some(stepping);

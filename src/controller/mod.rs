@@ -360,7 +360,9 @@ impl Controller {
                                 .with_orientation_mask(mask),
                         )
                     }
-                    TaskSettings::SwingFoot { kp, kv } => Box::new(SwingFootTask::new(&self.model, gains(*kp, *kv))),
+                    TaskSettings::SwingFoot { kp, kv, max_error } => {
+                        Box::new(SwingFootTask::new(&self.model, gains(*kp, *kv), max_error.unwrap_or(f64::INFINITY)))
+                    }
                     TaskSettings::Posture { kp, kv, joints } => match joints {
                         None => Box::new(PostureTask::nominal(&robot, gains(*kp, *kv))),
                         Some(names) => {
@@ -690,13 +692,14 @@ pub struct SwingFootTask {
 }
 
 impl SwingFootTask {
-    fn new(model: &RobotData, gains: Gains) -> SwingFootTask {
+    fn new(model: &RobotData, gains: Gains, max_error: f64) -> SwingFootTask {
         let make = |s: usize| {
             let frame = &model.frames[model.sole_frame(s)];
             let yaw = yaw_of(&frame.rotation);
             let flat = *nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw).matrix();
             let mut task = FrameTask::new("swing-foot", model.sole_frame(s), FramePart::Pose, gains, Box::new(Reference3::fixed(frame.position)))
-                .with_orientation_reference(flat);
+                .with_orientation_reference(flat)
+                .with_position_error_limit(max_error);
             task.set_enabled(false);
             task
         };

@@ -69,8 +69,10 @@ pub enum TaskSettings {
     /// The trunk kept at its initial orientation about the world `axes`
     /// (default "xyz"; "xy" leaves the yaw free).
     Trunk { kp: f64, kv: Option<f64>, axes: Option<String> },
-    /// The swing sole driven to the stepping target, kept flat.
-    SwingFoot { kp: f64, kv: Option<f64> },
+    /// The swing sole driven to the stepping target, kept flat. Position
+    /// errors longer than `max_error` (m, default unbounded) are shortened
+    /// to it, so a far target asks for at most kp·max_error.
+    SwingFoot { kp: f64, kv: Option<f64>, max_error: Option<f64> },
     /// Joints toward the nominal posture (all, or the named `joints`).
     Posture { kp: f64, kv: Option<f64>, joints: Option<Vec<String>> },
 }
@@ -256,8 +258,15 @@ impl ControllerSettings {
                     }
                 }
             }
-            TaskSettings::ComPolygon { kp, kv, .. } | TaskSettings::SwingFoot { kp, kv } => {
+            TaskSettings::ComPolygon { kp, kv, .. } => {
                 self.check_gain(&span, "kp", *kp, true)?;
+                kv_check(kv)?;
+            }
+            TaskSettings::SwingFoot { kp, kv, max_error } => {
+                self.check_gain(&span, "kp", *kp, true)?;
+                if let Some(limit) = max_error {
+                    self.check_gain(&span, "max_error", *limit, true)?;
+                }
                 kv_check(kv)?;
             }
             TaskSettings::ComDamping { kv, axes } => {
