@@ -20,7 +20,7 @@
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::balance::ConvexPolygon;
+use crate::balance::{ConvexPolygon, LinearInvertedPendulum};
 
 /// Number of events kept by [`SteppingMachine::events`] (the most recent ones).
 pub const EVENT_LOG_CAPACITY: usize = 32;
@@ -83,6 +83,10 @@ pub struct SteppingSettings {
     /// How far outside the support polygon ξ must be to trigger a step, m
     /// (0.0), measured with [`ConvexPolygon::signed_distance`].
     pub exit_margin: f64,
+    /// How far ahead the swing-foot choice predicts ξ with eq. (12), s
+    /// (0.2, about the lift-off-to-touchdown time of a step). 0 compares
+    /// the feet on ξ as it is now.
+    pub capture_horizon: f64,
 }
 
 impl Default for SteppingSettings {
@@ -96,6 +100,7 @@ impl Default for SteppingSettings {
             min_foot_separation: 0.16,
             max_step_length: 0.40,
             exit_margin: 0.0,
+            capture_horizon: 0.2,
         }
     }
 }
@@ -116,6 +121,7 @@ impl SteppingSettings {
     /// min([`LIFT_HEIGHT_TOLERANCE`], step_height/4), otherwise landing would
     /// end the instant it starts); `min_lift_time ≥ 0`;
     /// `min_double_support_time ≥ 0`; `min_foot_separation ≥ 0`;
+    /// `capture_horizon ≥ 0`;
     /// `max_step_length > min_foot_separation` (otherwise no target satisfies
     /// both foot rules).
     pub fn validate(&self) -> Result<(), SteppingError> {
@@ -128,6 +134,7 @@ impl SteppingSettings {
             ("min_foot_separation", self.min_foot_separation),
             ("max_step_length", self.max_step_length),
             ("exit_margin", self.exit_margin),
+            ("capture_horizon", self.capture_horizon),
         ];
         for (name, value) in fields {
             if !value.is_finite() {
@@ -157,6 +164,7 @@ impl SteppingSettings {
             ("min_lift_time", self.min_lift_time),
             ("min_double_support_time", self.min_double_support_time),
             ("min_foot_separation", self.min_foot_separation),
+            ("capture_horizon", self.capture_horizon),
         ] {
             if value < 0.0 {
                 return Err(invalid(name, value, "must be >= 0"));
@@ -221,6 +229,11 @@ pub struct StepInputs<'a> {
     /// Convex hull of the soles currently in contact (both in double support,
     /// the stance sole while swinging), world, m. Only read in double support.
     pub support_polygon: &'a ConvexPolygon,
+    /// Each sole's own footprint, world, m, indexed by sole. Only read in
+    /// double support, to choose the swing foot.
+    pub sole_polygons: [&'a ConvexPolygon; 2],
+    /// LIP eigenfrequency ω = √(g / z_c), 1/s, for the prediction (12).
+    pub omega: f64,
 }
 
 /// Target for the swing sole.
@@ -404,8 +417,9 @@ impl SteppingMachine {
     /// - DoubleSupport: when ξ is more than `exit_margin` outside
     ///   `support_polygon` and `min_double_support_time` has elapsed, the sole
     ///   horizontally closest to ξ (sole 0 on a tie) lifts off, unless the
-    ///   foot rules let the other sole land at least
-    ///   [`SWING_CHOICE_TOLERANCE`] nearer to ξ. Its side
+    ///   other sole's step would end at least [`SWING_CHOICE_TOLERANCE`]
+    ///   nearer to ξ(T), ξ predicted `capture_horizon` ahead by eq. (12)
+    ///   with the ZMP at the point of the stance sole nearest to ξ. Its side
     ///   relative to the stance sole (sign of its lateral coordinate in the
     ///   stance sole's yawed frame) is frozen for the step; exactly coincident
     ///   frames fall back to sole 1 being on the left.
@@ -544,19 +558,34 @@ impl SteppingMachine {
         LANDING_REGION_VERTICES
     }
 
-    /// The sole to lift: the one closest to ξ (the paper's rule), unless the
-    /// foot rules keep it from getting near ξ while the other sole can get
-    /// at least `SWING_CHOICE_TOLERANCE` nearer (ξ leaving sideways, past
-    /// the far foot).
+    /// The sole to lift: the one closest to ξ (the paper's rule), unless
+    /// the other sole's step would end at least [`SWING_CHOICE_TOLERANCE`]
+    /// nearer to where ξ will be.
+    ///
+    /// "Where ξ will be" is eq. (12) over `capture_horizon` with the ZMP at
+    /// the point of the stance sole nearest to ξ (the best the stance foot
+    /// can do): ξ(T) = r_z + (ξ₀ − r_z) e^{ωT}. A step's miss is the distance
+    /// from ξ(T) to the target the foot rules let that foot reach. From side
+    /// by side this picks the paper's foot. After a step forward, with ξ at
+    /// the front foot's toe, lifting that front foot would leave ξ far ahead
+    /// of the rear stance foot: ξ runs away faster than the step can follow
+    /// and the robot falls (every two-step fall seen with the bare rule).
+    /// Lifting the rear foot keeps ξ over the stance toe; the rear foot then
+    /// steps past it, as in walking.
     fn choose_swing(&self, inputs: &StepInputs) -> usize {
         let closest = closest_sole(inputs);
-        let reach = |swing: usize| {
+        let pendulum = LinearInvertedPendulum { omega: inputs.omega };
+        let miss = |swing: usize| {
             let stance = 1 - swing;
+            let zmp = inputs.sole_polygons[stance].nearest_point(inputs.capture_point);
+            let predicted = pendulum.predict_capture_point(inputs.capture_point, zmp, self.settings.capture_horizon);
             let side = lateral_side(inputs, swing, stance);
-            (self.target_for(inputs, stance, side) - inputs.capture_point).norm()
+            (self.target_toward(inputs, predicted, stance, side) - predicted).norm()
         };
         let other = 1 - closest;
-        if reach(other) + SWING_CHOICE_TOLERANCE < reach(closest) {
+        let (miss_other, miss_closest) = (miss(other), miss(closest));
+        // A NaN ω or ξ makes both misses NaN and keeps the paper's foot.
+        if miss_other + SWING_CHOICE_TOLERANCE < miss_closest {
             other
         } else {
             closest
@@ -571,9 +600,15 @@ impl SteppingMachine {
 
     /// As [`Self::adjusted_target`] for a swing foot on `side` (+1 left, −1 right) of the stance sole.
     fn target_for(&self, inputs: &StepInputs, stance: usize, side: f64) -> Vector2<f64> {
+        self.target_toward(inputs, inputs.capture_point, stance, side)
+    }
+
+    /// `goal` (world, m) moved to the nearest point a swing foot on `side`
+    /// of the stance sole may land on, world, m.
+    fn target_toward(&self, inputs: &StepInputs, goal: Vector2<f64>, stance: usize, side: f64) -> Vector2<f64> {
         let origin = inputs.sole_positions[stance].xy();
         let (s, c) = inputs.sole_yaw[stance].sin_cos();
-        let w = inputs.capture_point - origin;
+        let w = goal - origin;
         // World → stance frame (rotation by −yaw): x forward, y left of the
         // stance sole.
         let local = Vector2::new(c * w.x + s * w.y, -s * w.x + c * w.y);

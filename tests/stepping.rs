@@ -13,6 +13,9 @@ use stepstack::stepping::{
 const RIGHT: usize = 0;
 const LEFT: usize = 1;
 
+/// ω = √(g / z_c) for HRP-2's CoM height in half-sitting, 1/s.
+const OMEGA: f64 = 3.48;
+
 fn v2(x: f64, y: f64) -> Vector2<f64> {
     Vector2::new(x, y)
 }
@@ -45,6 +48,11 @@ fn single_support(soles: &[Vector3<f64>; 2], sole: usize) -> ConvexPolygon {
     ConvexPolygon::convex_hull(&corners(soles[sole], sole)).expect("hull")
 }
 
+/// Each sole's own footprint, indexed by sole.
+fn footprints(soles: &[Vector3<f64>; 2]) -> [ConvexPolygon; 2] {
+    [single_support(soles, 0), single_support(soles, 1)]
+}
+
 /// A scripted world: soles, forces, ξ; builds the support polygon the way
 /// the controller would (hull of the soles in contact per the last command).
 struct Script {
@@ -73,6 +81,7 @@ impl Script {
             [true, false] => single_support(&self.soles, 0),
             _ => single_support(&self.soles, 1),
         };
+        let feet = footprints(&self.soles);
         let cmd = self.machine.update(&StepInputs {
             time,
             capture_point: xi,
@@ -80,6 +89,8 @@ impl Script {
             sole_yaw: [0.0, 0.0],
             sole_normal_forces: self.forces,
             support_polygon: &poly,
+            sole_polygons: [&feet[0], &feet[1]],
+            omega: OMEGA,
         });
         self.in_contact = cmd.in_contact;
         cmd
@@ -281,12 +292,23 @@ fn min_double_support_time_and_second_step() {
     // and within 0.40 m of it (0.38 m): the target is ξ itself.
     let t = cmd.swing.expect("target");
     assert!((t.position - Vector3::new(0.15, 0.25, 0.05)).amax() < 1e-12);
-    // The closest-sole rule with the right foot ahead: ξ ahead of it picks it.
-    let mut s2 = Script::new(SteppingSettings::default());
+    // Right foot ahead, ξ just past its toe (x 0.38 m). Judged on ξ now
+    // (capture_horizon 0) the closest-sole rule picks the front foot.
+    let mut s2 = Script::new(SteppingSettings { capture_horizon: 0.0, ..SteppingSettings::default() });
     s2.soles[RIGHT] = Vector3::new(0.25, -0.12, 0.0);
     s2.tick(0.0, v2(0.2, 0.0));
     s2.tick(0.2, v2(0.40, -0.10));
     assert_eq!(s2.machine.swing_sole(), Some(RIGHT));
+    // With the default 0.2 s horizon, ξ over the left stance foot's nearest
+    // corner (0.13, 0.039) would run to (0.67, −0.24), 0.35 m past what the
+    // right foot can reach; over the right foot's toe it stays at
+    // (0.42, −0.10), 0.14 m from the left foot's best target: the rear
+    // (left) foot steps, as in walking.
+    let mut walking = Script::new(SteppingSettings::default());
+    walking.soles[RIGHT] = Vector3::new(0.25, -0.12, 0.0);
+    walking.tick(0.0, v2(0.2, 0.0));
+    walking.tick(0.2, v2(0.40, -0.10));
+    assert_eq!(walking.machine.swing_sole(), Some(LEFT));
     // ξ ahead and to the left: the right sole is closer, but it must stay
     // right of the left one and cannot get within 0.2 m of ξ, while the left
     // sole can land on ξ itself: the left sole steps.
@@ -342,24 +364,21 @@ fn clamp_follows_stance_yaw() {
         let q = rot(p.xy());
         Vector3::new(q.x, q.y, p.z)
     };
-    let run = |soles: [Vector3<f64>; 2], yaws: [f64; 2], xi: Vector2<f64>, poly: &ConvexPolygon| {
+    let run = |soles: [Vector3<f64>; 2], yaws: [f64; 2], xi: Vector2<f64>, poly: &ConvexPolygon, feet: &[ConvexPolygon; 2]| {
         let mut m = SteppingMachine::new(SteppingSettings::default()).expect("valid");
-        m.update(&StepInputs {
+        let mut inputs = StepInputs {
             time: 0.0,
             capture_point: xi,
             sole_positions: soles,
             sole_yaw: yaws,
             sole_normal_forces: [290.0; 2],
             support_polygon: poly,
-        });
-        m.update(&StepInputs {
-            time: 0.3,
-            capture_point: xi,
-            sole_positions: soles,
-            sole_yaw: yaws,
-            sole_normal_forces: [290.0; 2],
-            support_polygon: poly,
-        })
+            sole_polygons: [&feet[0], &feet[1]],
+            omega: OMEGA,
+        };
+        m.update(&inputs);
+        inputs.time = 0.3;
+        m.update(&inputs)
     };
     let soles = [
         Vector3::new(0.0, -0.095, 0.0),
@@ -367,13 +386,19 @@ fn clamp_follows_stance_yaw() {
     ];
     let poly = double_support(&soles);
     let xi = v2(0.6, -0.05);
-    let a = run(soles, [0.0; 2], xi, &poly).swing.expect("target");
-    let mut rotated = [Vector2::zeros(); 4];
-    for (r, p) in rotated.iter_mut().zip(poly.vertices()) {
-        *r = rot(*p);
-    }
-    let rpoly = ConvexPolygon::convex_hull(&rotated).expect("hull");
-    let b = run([rot3(soles[0]), rot3(soles[1])], [yaw; 2], rot(xi), &rpoly)
+    let feet = footprints(&soles);
+    let a = run(soles, [0.0; 2], xi, &poly, &feet).swing.expect("target");
+    let rotate_polygon = |polygon: &ConvexPolygon| {
+        let mut rotated = [Vector2::zeros(); 8];
+        let n = polygon.vertices().len();
+        for (r, p) in rotated.iter_mut().zip(polygon.vertices()) {
+            *r = rot(*p);
+        }
+        ConvexPolygon::convex_hull(&rotated[..n]).expect("hull")
+    };
+    let rpoly = rotate_polygon(&poly);
+    let rfeet = [rotate_polygon(&feet[0]), rotate_polygon(&feet[1])];
+    let b = run([rot3(soles[0]), rot3(soles[1])], [yaw; 2], rot(xi), &rpoly, &rfeet)
         .swing
         .expect("target");
     assert_eq!(a.sole, b.sole);
@@ -469,6 +494,14 @@ fn invalid_settings_are_rejected() {
             max_step_length: 0.16,
             ..d
         },
+        SteppingSettings {
+            capture_horizon: -0.01,
+            ..d
+        },
+        SteppingSettings {
+            capture_horizon: f64::NAN,
+            ..d
+        },
     ];
     for b in bad {
         assert!(
@@ -488,6 +521,7 @@ fn a_capture_point_leaving_sideways_past_the_far_foot_lifts_the_foot_that_can_re
     let mut machine = SteppingMachine::new(settings).unwrap();
     let soles = [nalgebra::Vector3::new(0.0, -0.095, 0.0), nalgebra::Vector3::new(0.35, 0.08, 0.0)];
     let support = stepstack::balance::ConvexPolygon::from_box(-0.1, 0.48, -0.17, 0.155).unwrap();
+    let feet = footprints(&soles);
     let inputs = StepInputs {
         time: 0.0,
         capture_point: nalgebra::Vector2::new(0.30, -0.20),
@@ -495,6 +529,8 @@ fn a_capture_point_leaving_sideways_past_the_far_foot_lifts_the_foot_that_can_re
         sole_yaw: [0.0, 0.0],
         sole_normal_forces: [300.0, 300.0],
         support_polygon: &support,
+        sole_polygons: [&feet[0], &feet[1]],
+        omega: OMEGA,
     };
     let command = machine.update(&inputs);
     assert_eq!(command.in_contact, [false, true], "the right sole (0) must lift");
@@ -510,6 +546,7 @@ fn every_vertex_of_the_landing_region_is_a_target_the_machine_accepts() {
         let mut machine = SteppingMachine::new(settings).unwrap();
         let soles = [Vector3::new(0.0, -0.095, 0.0), Vector3::new(0.0, 0.095, 0.0)];
         let support = double_support(&soles);
+        let feet = footprints(&soles);
         let mut inputs = StepInputs {
             time: 0.0,
             capture_point: v2(0.3, -0.1),
@@ -517,6 +554,8 @@ fn every_vertex_of_the_landing_region_is_a_target_the_machine_accepts() {
             sole_yaw: [yaw, yaw],
             sole_normal_forces: [290.0, 290.0],
             support_polygon: &support,
+            sole_polygons: [&feet[0], &feet[1]],
+            omega: OMEGA,
         };
         assert_eq!(machine.update(&inputs).in_contact, [false, true]);
         let mut region = [Vector2::zeros(); stepstack::stepping::LANDING_REGION_VERTICES];

@@ -129,6 +129,8 @@ pub struct Controller {
     support_polygon: ConvexPolygon,
     /// The support polygon shrunk by the margin, for the balance tasks.
     task_support_polygon: ConvexPolygon,
+    /// Each sole's own footprint (in contact or not), world, m.
+    sole_polygons: [ConvexPolygon; SOLES],
     extended_polygon: ConvexPolygon,
     /// While a sole swings: the stance sole together with the footprint of
     /// every place the swing sole may land, clipped to the extended polygon
@@ -191,6 +193,7 @@ impl Controller {
             in_contact: [true; 2],
             support_polygon: placeholder_polygon(),
             task_support_polygon: placeholder_polygon(),
+            sole_polygons: [placeholder_polygon(); SOLES],
             extended_polygon: placeholder_polygon(),
             step_polygon: None,
             extended_reach,
@@ -402,6 +405,15 @@ impl Controller {
     }
 
     fn update_polygons(&mut self) {
+        for (s, polygon) in self.sole_polygons.iter_mut().enumerate() {
+            let mut corners = [Vector2::zeros(); CORNERS];
+            for (c, corner) in corners.iter_mut().enumerate() {
+                *corner = self.hard.corner_positions[s * CORNERS + c].xy();
+            }
+            if let Ok(hull) = ConvexPolygon::convex_hull(&corners) {
+                *polygon = hull;
+            }
+        }
         let mut points = [Vector2::zeros(); MAX_HULL_POINTS];
         let mut count = 0;
         for s in 0..SOLES {
@@ -535,6 +547,8 @@ impl Controller {
                 sole_yaw: [yaw_of(&self.model.frames[0].rotation), yaw_of(&self.model.frames[1].rotation)],
                 sole_normal_forces: sole_forces,
                 support_polygon: &self.support_polygon,
+                sole_polygons: [&self.sole_polygons[0], &self.sole_polygons[1]],
+                omega,
             };
             let command = machine.update(&inputs);
             swing = command.swing.map(|s| (s.sole, s.position));
