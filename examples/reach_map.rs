@@ -8,7 +8,8 @@
 //! ```
 //!
 //! A ball counts as reached when the robot stays up, the hand ends within
-//! 2 cm of it and the CoM has come to rest (< 2 cm/s), the issue's criteria.
+//! 2 cm of it and the CoM has come to rest (< 2 cm/s) at the end of an 8 s
+//! run, the issue's criteria.
 //! Runs are spread over the machine's cores.
 
 use std::error::Error;
@@ -17,6 +18,10 @@ use std::sync::{Arc, Mutex};
 use nalgebra::Vector3;
 use stepstack::robot::Robot;
 use stepstack::scenario::{run_reach, Mode, ReachReport, ReachSettings};
+
+/// Simulated time of each run, s: longer than the CLI's 5 s so that reaches
+/// of three or four steps can finish.
+const DURATION: f64 = 8.0;
 
 /// Lateral positions (m, world y) and heights (m) of the grid.
 const LATERAL: [f64; 5] = [-0.6, -0.3, 0.0, 0.3, 0.6];
@@ -47,7 +52,7 @@ fn main() -> Result<(), Box<dyn Error>> {
             std::thread::spawn(move || loop {
                 let next = queue.lock().map(|mut q| q.pop()).unwrap_or(None);
                 let Some((index, (hand, ball))) = next else { break };
-                let settings = ReachSettings { mode: Mode::CpStep, hand: hand.into(), ball: Some(ball), ..Default::default() };
+                let settings = ReachSettings { mode: Mode::CpStep, hand: hand.into(), ball: Some(ball), duration: DURATION, ..Default::default() };
                 let report = run_reach(&robot, &settings, |_| {}).map_err(|e| e.to_string());
                 if let Ok(mut results) = results.lock() {
                     results.push((index, report));
@@ -63,6 +68,8 @@ fn main() -> Result<(), Box<dyn Error>> {
 
     // By number of steps taken: [reached, stood but missed, fell].
     let mut by_steps = [[0usize; 3]; 4];
+    // Reached runs that broke one of the issue's other limits.
+    let (mut cp_outside, mut with_fallbacks) = (0usize, 0usize);
     println!("hand   ball (x, y, z) m       steps  outcome");
     for (index, report) in &results {
         let (hand, ball) = balls[*index];
@@ -70,13 +77,26 @@ fn main() -> Result<(), Box<dyn Error>> {
         let steps = report.timeline.touchdowns.len();
         let (column, outcome) = classify(report);
         by_steps[steps.min(3)][column] += 1;
-        println!("{hand:<6} ({:5.2}, {:5.2}, {:4.2})  {steps:>5}  {outcome}", ball.x, ball.y, ball.z);
+        let excursion = report.worst_capture_point_excursion.unwrap_or(0.0);
+        if column == 0 {
+            cp_outside += usize::from(excursion >= 0.01);
+            with_fallbacks += usize::from(report.fallback_ticks > 0);
+        }
+        println!(
+            "{hand:<6} ({:5.2}, {:5.2}, {:4.2})  {steps:>5}  {outcome}; CP at most {:.1} mm outside its polygon; {} fallback ticks",
+            ball.x,
+            ball.y,
+            ball.z,
+            excursion * 1e3,
+            report.fallback_ticks
+        );
     }
     println!("\nsteps  reached  missed (stood)  fell");
     for (steps, [reached, missed, fell]) in by_steps.iter().enumerate() {
         let label = if steps == 3 { "3+".to_string() } else { steps.to_string() };
         println!("{label:>5}  {reached:>7}  {missed:>14}  {fell:>4}");
     }
+    println!("\nof the reached: {cp_outside} with the CP 1 cm or more outside its polygon, {with_fallbacks} with fallback ticks");
     Ok(())
 }
 
