@@ -94,3 +94,32 @@ fn targets_across_the_front_half_space_are_reached_with_a_step_chosen_from_the_c
         assert!(report.final_com_speed < 0.02, "{hand} hand, ball {ball:?}: CoM at {:.1} mm/s", report.final_com_speed * 1e3);
     }
 }
+
+#[test]
+fn targets_that_need_several_steps_are_reached_by_stepping_again() {
+    // Balls 1.25 m ahead, or 1.1 m ahead and 0.6 m out on the reaching
+    // hand's side (grid points of the README's reach map): after
+    // the first step ξ is at the front foot's toe and the machine lifts the
+    // rear foot (the choice on ξ predicted by (12)), so the robot walks two
+    // or three steps toward the ball. 8 s runs: the walk takes longer than one step.
+    let robot = common::hrp2();
+    let cases = [
+        ("right", Vector3::new(1.25, 0.0, 0.8)),
+        ("right", Vector3::new(1.25, -0.3, 0.8)),
+        ("right", Vector3::new(1.1, -0.6, 0.8)),
+        ("left", Vector3::new(1.25, 0.0, 0.8)),
+    ];
+    for (hand, ball) in cases {
+        let settings = ReachSettings { mode: Mode::CpStep, hand: hand.into(), ball: Some(ball), duration: 8.0, ..Default::default() };
+        let report = run_reach(&robot, &settings, |_| {}).expect("the scenario runs");
+        println!("{hand}: {:?}; timeline {:?}", report.end, report.timeline);
+        assert!(!report.fell(), "{hand} hand, ball {ball:?}: {:?}", report.end);
+        assert!(report.timeline.touchdowns.len() >= 2, "{hand} hand, ball {ball:?}: {} steps", report.timeline.touchdowns.len());
+        assert!(report.final_hand_distance < 0.02, "{hand} hand, ball {ball:?}: {:.1} mm short", report.final_hand_distance * 1e3);
+        assert!(report.final_com_speed < 0.02, "{hand} hand, ball {ball:?}: CoM at {:.1} mm/s", report.final_com_speed * 1e3);
+        assert!(report.final_capture_point_offset < 0.01, "{hand} hand, ball {ball:?}: |ξ − r_c| = {:.1} mm", report.final_capture_point_offset * 1e3);
+        let excursion = report.worst_capture_point_excursion.unwrap();
+        assert!(excursion < 0.01, "{hand} hand, ball {ball:?}: the CP left its polygon by {:.1} mm", excursion * 1e3);
+        assert_eq!(report.fallback_ticks, 0, "{hand} hand, ball {ball:?}");
+    }
+}
