@@ -569,7 +569,8 @@ impl SteppingMachine {
     /// by side this picks the paper's foot. After a step forward, with ξ at
     /// the front foot's toe, lifting that front foot would leave ξ far ahead
     /// of the rear stance foot: ξ runs away faster than the step can follow
-    /// and the robot falls (every two-step fall seen with the bare rule).
+    /// and the robot falls (as in the two-step falls traced with the bare
+    /// rule).
     /// Lifting the rear foot keeps ξ over the stance toe; the rear foot then
     /// steps past it, as in walking.
     fn choose_swing(&self, inputs: &StepInputs) -> usize {
