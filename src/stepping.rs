@@ -87,6 +87,14 @@ pub struct SteppingSettings {
     /// (0.2, about the lift-off-to-touchdown time of a step). 0 compares
     /// the feet on ξ as it is now.
     pub capture_horizon: f64,
+    /// Most the swing sole's heading turns in one step, rad (0.5; 0 keeps
+    /// every sole at the heading it has, the paper's steps). See
+    /// [`landing_turn`].
+    pub max_step_turn: f64,
+    /// Headings of ξ within this of the stance sole's forward axis do not
+    /// turn the step, rad (0.35, 20°), so a walk straight ahead stays
+    /// straight.
+    pub turn_dead_band: f64,
 }
 
 impl Default for SteppingSettings {
@@ -101,6 +109,8 @@ impl Default for SteppingSettings {
             max_step_length: 0.40,
             exit_margin: 0.0,
             capture_horizon: 0.2,
+            max_step_turn: 0.5,
+            turn_dead_band: 0.35,
         }
     }
 }
@@ -121,7 +131,7 @@ impl SteppingSettings {
     /// min([`LIFT_HEIGHT_TOLERANCE`], step_height/4), otherwise landing would
     /// end the instant it starts); `min_lift_time ≥ 0`;
     /// `min_double_support_time ≥ 0`; `min_foot_separation ≥ 0`;
-    /// `capture_horizon ≥ 0`;
+    /// `capture_horizon ≥ 0`; `max_step_turn ≥ 0`; `turn_dead_band ≥ 0`;
     /// `max_step_length > min_foot_separation` (otherwise no target satisfies
     /// both foot rules).
     pub fn validate(&self) -> Result<(), SteppingError> {
@@ -135,6 +145,8 @@ impl SteppingSettings {
             ("max_step_length", self.max_step_length),
             ("exit_margin", self.exit_margin),
             ("capture_horizon", self.capture_horizon),
+            ("max_step_turn", self.max_step_turn),
+            ("turn_dead_band", self.turn_dead_band),
         ];
         for (name, value) in fields {
             if !value.is_finite() {
@@ -165,6 +177,8 @@ impl SteppingSettings {
             ("min_double_support_time", self.min_double_support_time),
             ("min_foot_separation", self.min_foot_separation),
             ("capture_horizon", self.capture_horizon),
+            ("max_step_turn", self.max_step_turn),
+            ("turn_dead_band", self.turn_dead_band),
         ] {
             if value < 0.0 {
                 return Err(invalid(name, value, "must be >= 0"));
@@ -245,6 +259,9 @@ pub struct SwingTarget {
     /// the foot-collision and step-length rules; z: stance z + step height
     /// while lifting, stance z while landing.
     pub position: Vector3<f64>,
+    /// Heading (yaw about world z) the sole is held at, flat, rad: the
+    /// stance sole's heading plus [`landing_turn`], fixed at lift-off.
+    pub yaw: f64,
     /// Phase that produced this target (Lifting or Landing).
     pub phase: StepPhase,
 }
@@ -336,6 +353,8 @@ pub struct SteppingMachine {
     /// Lateral side of the swing sole relative to the stance sole, +1 (left
     /// of it) or −1 (right of it), fixed at lift-off.
     swing_side: f64,
+    /// Heading of the swing sole for the current step, rad, fixed at lift-off.
+    swing_yaw: f64,
     events: [StepEvent; EVENT_LOG_CAPACITY],
     event_len: usize,
     events_dropped: u64,
@@ -354,6 +373,7 @@ impl SteppingMachine {
             double_support_since: None,
             lift_off_time: 0.0,
             swing_side: 1.0,
+            swing_yaw: 0.0,
             events: [StepEvent::LiftOff { time: 0.0, sole: 0 }; EVENT_LOG_CAPACITY],
             event_len: 0,
             events_dropped: 0,
@@ -395,6 +415,7 @@ impl SteppingMachine {
         self.double_support_since = None;
         self.lift_off_time = 0.0;
         self.swing_side = 1.0;
+        self.swing_yaw = 0.0;
         self.event_len = 0;
         self.events_dropped = 0;
     }
@@ -449,6 +470,10 @@ impl SteppingMachine {
                     let swing = self.choose_swing(inputs);
                     let stance = 1 - swing;
                     self.swing_side = lateral_side(inputs, swing, stance);
+                    let middle = 0.5 * (inputs.sole_positions[0].xy() + inputs.sole_positions[1].xy());
+                    let stance_yaw = inputs.sole_yaw[stance];
+                    self.swing_yaw = stance_yaw
+                        + landing_turn(inputs.capture_point - middle, stance_yaw, settings.max_step_turn, settings.turn_dead_band);
                     self.lift_off_time = now;
                     self.record(StepEvent::CapturePointLeftSupport {
                         time: now,
@@ -523,6 +548,7 @@ impl SteppingMachine {
             swing: Some(SwingTarget {
                 sole: swing,
                 position: Vector3::new(xy.x, xy.y, ground + height),
+                yaw: self.swing_yaw,
                 phase: self.phase,
             }),
         }
@@ -629,6 +655,34 @@ pub const LANDING_REGION_VERTICES: usize = 5;
 /// How much nearer to ξ the far sole must be able to land before it is
 /// chosen over the closest one, m.
 pub const SWING_CHOICE_TOLERANCE: f64 = 0.02;
+
+/// ξ headings further than this from the stance sole's forward axis (60°)
+/// do not turn the step: a step sideways or backward keeps its heading.
+pub const TURN_CONE: f64 = 1.05;
+
+/// How much a step turns the swing sole's heading, rad (counter-clockwise
+/// positive), from `direction` (world, m: ξ relative to the feet's
+/// midpoint at lift-off) and the stance sole's heading `stance_yaw` (rad).
+///
+/// The feet otherwise keep their heading, and a ball across the body can
+/// then only be faced with the chest's yaw: with the right hand reaching
+/// 0.6 m to the left, each step past the other foot twisted the body and
+/// most such reaches fell. Turning the landing sole toward where ξ goes
+/// lets the body turn over the steps. The turn is the angle between ξ's
+/// heading and the stance sole's, less `dead_band`, at most `max_turn`;
+/// zero when ξ is within `dead_band` of straight ahead, beyond
+/// [`TURN_CONE`], or at the midpoint.
+pub fn landing_turn(direction: Vector2<f64>, stance_yaw: f64, max_turn: f64, dead_band: f64) -> f64 {
+    if direction.norm_squared() < 1e-12 {
+        return 0.0;
+    }
+    let relative = direction.y.atan2(direction.x) - stance_yaw;
+    let relative = relative.sin().atan2(relative.cos());
+    if relative.abs() >= TURN_CONE {
+        return 0.0;
+    }
+    (relative.abs() - dead_band).clamp(0.0, max_turn).copysign(relative)
+}
 
 /// Swing sole height above the stance sole ("ground z"), m.
 fn sole_height(inputs: &StepInputs, swing: usize) -> f64 {

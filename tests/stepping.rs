@@ -6,8 +6,8 @@
 use nalgebra::{Vector2, Vector3};
 use stepstack::balance::ConvexPolygon;
 use stepstack::stepping::{
-    StepCommand, StepEvent, StepInputs, StepPhase, SteppingError, SteppingMachine,
-    SteppingSettings, TouchdownCause, EVENT_LOG_CAPACITY,
+    landing_turn, StepCommand, StepEvent, StepInputs, StepPhase, SteppingError, SteppingMachine,
+    SteppingSettings, TouchdownCause, EVENT_LOG_CAPACITY, TURN_CONE,
 };
 
 const RIGHT: usize = 0;
@@ -502,6 +502,14 @@ fn invalid_settings_are_rejected() {
             capture_horizon: f64::NAN,
             ..d
         },
+        SteppingSettings {
+            max_step_turn: -0.1,
+            ..d
+        },
+        SteppingSettings {
+            turn_dead_band: f64::INFINITY,
+            ..d
+        },
     ];
     for b in bad {
         assert!(
@@ -574,4 +582,41 @@ fn every_vertex_of_the_landing_region_is_a_target_the_machine_accepts() {
         let polygon = ConvexPolygon::convex_hull(&region).expect("a proper polygon");
         assert!(polygon.area() > 0.1, "area {}", polygon.area());
     }
+}
+
+/// The landing heading: no turn straight ahead, within the dead band,
+/// sideways or at the midpoint; beyond the dead band the excess, capped;
+/// relative to the stance sole's heading and with ξ's side (1e-12 rad).
+#[test]
+fn a_step_turns_toward_where_the_capture_point_goes() {
+    let (max_turn, dead_band) = (0.5, 0.35);
+    let turn = |direction: Vector2<f64>, stance_yaw: f64| landing_turn(direction, stance_yaw, max_turn, dead_band);
+    assert_eq!(turn(v2(0.3, 0.0), 0.0), 0.0);
+    assert_eq!(turn(v2(0.3, 0.3 * 0.3_f64.tan()), 0.0), 0.0, "0.3 rad is inside the dead band");
+    assert!((turn(v2(0.3, 0.3 * 0.6_f64.tan()), 0.0) - 0.25).abs() < 1e-12);
+    assert!((turn(v2(0.3, -0.3 * 0.6_f64.tan()), 0.0) + 0.25).abs() < 1e-12, "to the right: clockwise");
+    assert!((turn(v2(0.3, 0.3), 0.0) - (std::f64::consts::FRAC_PI_4 - dead_band)).abs() < 1e-12);
+    assert!((turn(v2(0.1, 0.3 * 1.0_f64.tan() * 0.1 / 0.3), 0.0) - max_turn.min(1.0 - dead_band)).abs() < 1e-12);
+    assert_eq!(turn(v2(0.0, 0.3), 0.0), 0.0, "sideways (beyond the {TURN_CONE} rad cone)");
+    assert_eq!(turn(v2(-0.3, 0.0), 0.0), 0.0, "backward");
+    assert_eq!(turn(v2(0.0, 0.0), 0.0), 0.0, "at the midpoint");
+    // A stance sole already turned by 0.6 rad, ξ along its heading: no turn.
+    assert!(turn(v2(0.6_f64.cos(), 0.6_f64.sin()), 0.6).abs() < 1e-12);
+    assert_eq!(landing_turn(v2(0.3, 0.3), 0.0, 0.0, dead_band), 0.0, "max_step_turn 0: the paper's steps");
+}
+
+/// At lift-off the swing target carries the heading: side by side, ξ ahead
+/// and 45° to the left of the feet's midpoint, the left sole lifts and is
+/// held at π/4 − 0.35 rad; straight ahead it keeps the stance heading.
+#[test]
+fn the_swing_target_holds_the_landing_heading() {
+    let settings = SteppingSettings { min_double_support_time: 0.0, ..SteppingSettings::default() };
+    let mut s = Script::new(settings);
+    let command = s.tick(0.0, v2(0.25, 0.25));
+    let target = command.swing.expect("a step");
+    assert_eq!(target.sole, LEFT);
+    assert!((target.yaw - (std::f64::consts::FRAC_PI_4 - settings.turn_dead_band)).abs() < 1e-12, "yaw {}", target.yaw);
+    let mut straight = Script::new(settings);
+    let target = straight.tick(0.0, v2(0.35, 0.0)).swing.expect("a step");
+    assert_eq!(target.yaw, 0.0);
 }

@@ -551,7 +551,7 @@ impl Controller {
                 omega,
             };
             let command = machine.update(&inputs);
-            swing = command.swing.map(|s| (s.sole, s.position));
+            swing = command.swing;
             phase = machine.phase();
             if command.in_contact != self.in_contact {
                 if command.in_contact == [true; 2] {
@@ -576,7 +576,7 @@ impl Controller {
         }
         if contact_changed {
             self.step_polygon = match (&self.stepping, swing) {
-                (Some(machine), Some((sole, _))) => self.landing_polygon(machine, sole),
+                (Some(machine), Some(target)) => self.landing_polygon(machine, target.sole),
                 _ => None,
             };
         }
@@ -699,7 +699,7 @@ fn choice(polygon: PolygonName) -> PolygonChoice {
     }
 }
 
-/// Drives the swinging sole to the stepping target with its sole flat
+/// Drives the swinging sole to the stepping target, flat at the step's heading
 /// (6 rows per sole; only the swinging sole's rows are active).
 pub struct SwingFootTask {
     soles: [FrameTask; 2],
@@ -734,9 +734,10 @@ impl Task for SwingFootTask {
     fn compute(&mut self, context: &TaskContext, rows: &mut TaskRows) {
         for (s, task) in self.soles.iter_mut().enumerate() {
             match context.swing {
-                Some((sole, target)) if sole == s => {
+                Some(target) if target.sole == s => {
                     task.set_enabled(true);
-                    task.set_target(target);
+                    task.set_target(target.position);
+                    task.set_orientation_reference(*nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), target.yaw).matrix());
                 }
                 _ => task.set_enabled(false),
             }

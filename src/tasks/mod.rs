@@ -41,8 +41,9 @@ pub struct TaskContext<'a> {
     pub support_polygon: &'a ConvexPolygon,
     /// The region a step can reach (world xy).
     pub extended_polygon: &'a ConvexPolygon,
-    /// Target of the swinging sole and its index, when one swings.
-    pub swing: Option<(usize, Vector3<f64>)>,
+    /// Target of the swinging sole (its index, position and heading), when
+    /// one swings.
+    pub swing: Option<crate::stepping::SwingTarget>,
 }
 
 impl TaskContext<'_> {
