@@ -97,17 +97,18 @@ fn targets_across_the_front_half_space_are_reached_with_a_step_chosen_from_the_c
 
 #[test]
 fn targets_that_need_several_steps_are_reached_by_stepping_again() {
-    // Balls 1.25 m ahead, or 1.1 m ahead and 0.6 m out on the reaching
-    // hand's side (grid points of the README's reach map): after
+    // Balls 1.25 m ahead, 1.1 m ahead and 0.6 m out on the reaching hand's
+    // side, and 1.25 m ahead and 0.3 m across the body (grid points of the
+    // README's reach map): after
     // the first step ξ is at the front foot's toe and the machine lifts the
     // rear foot (the choice on ξ predicted by (12)), so the robot walks two
     // or three steps toward the ball. 8 s runs: the walk takes longer than one step.
     let robot = common::hrp2();
     let cases = [
-        ("right", Vector3::new(1.25, 0.0, 0.8)),
         ("right", Vector3::new(1.25, -0.3, 0.8)),
-        ("right", Vector3::new(1.1, -0.6, 0.8)),
         ("left", Vector3::new(1.25, 0.0, 0.8)),
+        ("left", Vector3::new(1.1, 0.6, 0.8)),
+        ("left", Vector3::new(1.25, -0.3, 1.2)),
     ];
     for (hand, ball) in cases {
         let settings = ReachSettings { mode: Mode::CpStep, hand: hand.into(), ball: Some(ball), duration: 8.0, ..Default::default() };
@@ -118,6 +119,34 @@ fn targets_that_need_several_steps_are_reached_by_stepping_again() {
         assert!(report.final_hand_distance < 0.02, "{hand} hand, ball {ball:?}: {:.1} mm short", report.final_hand_distance * 1e3);
         assert!(report.final_com_speed < 0.02, "{hand} hand, ball {ball:?}: CoM at {:.1} mm/s", report.final_com_speed * 1e3);
         assert!(report.final_capture_point_offset < 0.01, "{hand} hand, ball {ball:?}: |ξ − r_c| = {:.1} mm", report.final_capture_point_offset * 1e3);
+        let excursion = report.worst_capture_point_excursion.unwrap();
+        assert!(excursion < 0.01, "{hand} hand, ball {ball:?}: the CP left its polygon by {:.1} mm", excursion * 1e3);
+        assert_eq!(report.fallback_ticks, 0, "{hand} hand, ball {ball:?}");
+    }
+}
+
+#[test]
+fn a_ball_across_the_body_is_reached_with_a_turning_step() {
+    // The right hand to a ball 0.6 m to the left (the left hand mirrored):
+    // with the feet at their heading the body twists and falls; the
+    // landing sole turns toward where ξ goes, and the hand gets there.
+    let robot = common::hrp2();
+    for (hand, ball, turn_sign) in [("right", Vector3::new(1.05, 0.6, 1.0), 1.0), ("left", Vector3::new(1.05, -0.6, 1.0), -1.0)] {
+        let settings = ReachSettings { mode: Mode::CpStep, hand: hand.into(), ball: Some(ball), duration: 8.0, ..Default::default() };
+        let mut yaws = [0.0; 2];
+        let report = run_reach(&robot, &settings, |view| {
+            for (s, yaw) in yaws.iter_mut().enumerate() {
+                let rotation = view.controller.model().frames[view.controller.model().sole_frame(s)].rotation;
+                *yaw = rotation[(1, 0)].atan2(rotation[(0, 0)]);
+            }
+        })
+        .expect("the scenario runs");
+        println!("{hand}: {:?}; sole yaws {yaws:?}; timeline {:?}", report.end, report.timeline);
+        assert!(!report.fell(), "{hand} hand, ball {ball:?}: {:?}", report.end);
+        let turned = yaws.iter().map(|y| y * turn_sign).fold(f64::NEG_INFINITY, f64::max);
+        assert!(turned > 0.1, "{hand} hand: no sole turned toward the ball by 0.1 rad (yaws {yaws:?})");
+        assert!(report.final_hand_distance < 0.02, "{hand} hand, ball {ball:?}: {:.1} mm short", report.final_hand_distance * 1e3);
+        assert!(report.final_com_speed < 0.02, "{hand} hand, ball {ball:?}: CoM at {:.1} mm/s", report.final_com_speed * 1e3);
         let excursion = report.worst_capture_point_excursion.unwrap();
         assert!(excursion < 0.01, "{hand} hand, ball {ball:?}: the CP left its polygon by {:.1} mm", excursion * 1e3);
         assert_eq!(report.fallback_ticks, 0, "{hand} hand, ball {ball:?}");
