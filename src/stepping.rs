@@ -622,12 +622,7 @@ impl SteppingMachine {
     /// ξ moved to the nearest point that satisfies the foot-separation and
     /// step-length rules, world, m.
     fn adjusted_target(&self, inputs: &StepInputs, stance: usize) -> Vector2<f64> {
-        self.target_for(inputs, stance, self.swing_side)
-    }
-
-    /// As [`Self::adjusted_target`] for a swing foot on `side` (+1 left, −1 right) of the stance sole.
-    fn target_for(&self, inputs: &StepInputs, stance: usize, side: f64) -> Vector2<f64> {
-        self.target_toward(inputs, inputs.capture_point, stance, side)
+        self.target_toward(inputs, inputs.capture_point, stance, self.swing_side)
     }
 
     /// `goal` (world, m) moved to the nearest point a swing foot on `side`
