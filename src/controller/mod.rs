@@ -707,12 +707,11 @@ pub struct SwingFootTask {
 
 impl SwingFootTask {
     fn new(model: &RobotData, gains: Gains, max_error: f64) -> SwingFootTask {
+        // Target and heading come with each tick's swing target; a disabled
+        // sole's rows are cleared, so its references are never read.
         let make = |s: usize| {
             let frame = &model.frames[model.sole_frame(s)];
-            let yaw = yaw_of(&frame.rotation);
-            let flat = *nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), yaw).matrix();
             let mut task = FrameTask::new("swing-foot", model.sole_frame(s), FramePart::Pose, gains, Box::new(Reference3::fixed(frame.position)))
-                .with_orientation_reference(flat)
                 .with_position_error_limit(max_error);
             task.set_enabled(false);
             task
