@@ -1,12 +1,15 @@
 //! The control tick allocates nothing after the first: a counting global
 //! allocator watches every tick of closed-loop runs (standing, the in-range
 //! reach, and the far reach with a step). This file holds a single test so that no other test
-//! thread allocates while it counts.
+//! thread allocates while it counts. The same runs check that every QP was
+//! solved on the active-set path: a Clarabel fallback would allocate, and
+//! would mean the dense solvers gave up on a problem of the real robot.
 
 use std::path::Path;
 use std::sync::atomic::Ordering;
 
 use stepstack::controller::{Controller, ControllerSettings};
+use stepstack::hqp::QpSolver;
 use stepstack::runner::{Measurement, Simulation};
 use stepstack::scenario::{default_ball, stack as scenario_stack, Mode, ReachSettings};
 
@@ -19,7 +22,9 @@ use counting_allocator::{Counting, ALLOCATIONS, COUNTING};
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn count_allocations_per_tick(stack: &str, ticks: usize) -> (usize, usize) {
+/// (worst tick's allocations, total allocations, Clarabel fallbacks), all
+/// after the first tick.
+fn count_allocations_per_tick(stack: &str, ticks: usize) -> (usize, usize, usize) {
     let robot = common::hrp2();
     let settings = if stack == "cp-step" {
         let reach = ReachSettings { mode: Mode::CpStep, ..Default::default() };
@@ -37,6 +42,7 @@ fn count_allocations_per_tick(stack: &str, ticks: usize) -> (usize, usize) {
     let mut tau = vec![0.0; nu];
     let mut worst = 0;
     let mut total = 0;
+    let mut fallbacks = 0;
     for tick in 0..ticks {
         simulation.data_mut().step1().unwrap();
         let d = simulation.data();
@@ -53,11 +59,18 @@ fn count_allocations_per_tick(stack: &str, ticks: usize) -> (usize, usize) {
         if tick > 0 {
             worst = worst.max(count);
             total += count;
+            let hqp = controller.hqp().expect("the stack has levels");
+            fallbacks += hqp
+                .reports()
+                .iter()
+                .chain(std::iter::once(hqp.regularization_report()))
+                .filter(|report| report.solver == QpSolver::ClarabelFallback)
+                .count();
         }
         simulation.data_mut().ctrl_mut().copy_from_slice(&tau);
         simulation.data_mut().step2().unwrap();
     }
-    (worst, total)
+    (worst, total, fallbacks)
 }
 
 #[test]
@@ -65,8 +78,9 @@ fn the_tick_allocates_nothing_after_the_first() {
     // cp-step: the paper's reach with a step, where inequalities are active
     // for hundreds of ticks and the contact set changes.
     for (stack, ticks) in [("standing.toml", 1000), ("reaching.toml", 1500), ("cp-step", 3000)] {
-        let (worst, total) = count_allocations_per_tick(stack, ticks);
+        let (worst, total, fallbacks) = count_allocations_per_tick(stack, ticks);
         println!("{stack}: {total} allocations in {} ticks after the first (worst tick {worst})", ticks - 1);
+        assert_eq!(fallbacks, 0, "{stack}: {fallbacks} QPs fell back to Clarabel");
         assert_eq!(total, 0, "{stack}: the tick allocated {total} times after the first (worst tick: {worst})");
     }
 }

@@ -822,6 +822,16 @@ struct LevelOutcome {
     met: bool,
 }
 
+/// The objective of a primal active-set solve.
+#[derive(Clone, Copy)]
+enum PrimalObjective {
+    /// The level's least-squares objective through the first `rank`
+    /// rotated basis columns.
+    Level { rank: usize },
+    /// `½‖x₀ + Z z‖²`, the final regularization.
+    MinimumNorm,
+}
+
 /// Objective of one QP in the coordinates z of a block of basis columns.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Objective {
@@ -1018,7 +1028,9 @@ impl Cascade {
             use_clarabel: false,
             active: ActiveSet::new(
                 n,
-                max_equality_rows.min(n),
+                // The regularization's objective has one row per remaining
+                // degree of freedom, up to n.
+                n,
                 total_inequality_rows,
                 max_inequality_rows,
                 shapes.len(),
@@ -1231,7 +1243,25 @@ impl Cascade {
                 status = LevelStatus::Optimal;
                 solved = true;
             } else {
-                stats.fallback = true;
+                // The dual method has to decide feasibility, and at an
+                // ill-conditioned vertex (multipliers of 1e7) round-off
+                // can make it call this QP infeasible. x₀ meets every
+                // held row, so the primal method, which starts there and
+                // never has to decide, is the next try.
+                let outcome = self.run_primal(
+                    levels,
+                    index,
+                    PrimalObjective::MinimumNorm,
+                    OwnRows::Skip,
+                    settings,
+                );
+                stats.active_set_iterations += outcome.iterations;
+                if outcome.status == Status::Optimal {
+                    status = LevelStatus::Optimal;
+                    solved = true;
+                } else {
+                    stats.fallback = true;
+                }
             }
         }
         if !solved {
@@ -1313,7 +1343,7 @@ impl Cascade {
         stats: &mut QpStats,
     ) -> LevelStatus {
         if !self.use_clarabel {
-            let outcome = self.run_primal(levels, index, rank, own, settings);
+            let outcome = self.run_primal(levels, index, PrimalObjective::Level { rank }, own, settings);
             stats.active_set = true;
             stats.active_set_iterations += outcome.iterations;
             if outcome.status == Status::Optimal {
@@ -1486,7 +1516,7 @@ impl Cascade {
         &mut self,
         levels: &[Level],
         index: usize,
-        rank: usize,
+        objective: PrimalObjective,
         own: OwnRows,
         settings: &HqpSettings,
     ) -> active_set::Outcome {
@@ -1499,7 +1529,11 @@ impl Cascade {
         if !self.list_rows(levels, index, own, true, slot, settings) {
             return failed;
         }
-        if !self.fill_objective(levels, index, rank, columns) {
+        let filled = match objective {
+            PrimalObjective::Level { rank } => self.fill_objective(levels, index, rank, columns),
+            PrimalObjective::MinimumNorm => self.fill_minimum_norm_objective(columns),
+        };
+        if !filled {
             return failed;
         }
         let limits = self.limits(columns, settings);
@@ -1566,6 +1600,20 @@ impl Cascade {
             }
             target.copy_from_slice(&work[..rank]);
         }
+        true
+    }
+
+    /// `½‖x₀ + Z z‖²` as `½‖z − t‖²` (Z orthonormal, constant dropped),
+    /// with t = −Zᵀ x₀ already in `coordinates`.
+    fn fill_minimum_norm_objective(&mut self, columns: usize) -> bool {
+        let Some((matrix, target)) = self.active.objective_mut(columns, columns) else {
+            return false;
+        };
+        matrix.fill(0.0);
+        for k in 0..columns {
+            matrix[k + k * columns] = 1.0;
+        }
+        target.copy_from_slice(&self.coordinates[..columns]);
         true
     }
 
