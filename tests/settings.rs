@@ -56,6 +56,14 @@ fn a_typo_in_a_key_names_its_line() {
 }
 
 #[test]
+fn joint_limit_horizons_must_be_positive() {
+    for key in ["joint_limit_horizon", "joint_speed_horizon"] {
+        let message = refused(&format!("[hard]\n{key} = 0.0\n[[levels]]\ntasks = [{{ kind = \"posture\", kp = 1.0 }}]\n"));
+        assert!(message.contains(key) && message.contains("must be positive"), "{message}");
+    }
+}
+
+#[test]
 fn a_nan_in_the_state_gives_a_status_and_a_finite_fallback() {
     let robot = common::hrp2();
     let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/stacks/standing.toml")).unwrap();

@@ -30,8 +30,12 @@ pub struct HardSettings {
     pub friction_coefficient: f64,
     /// Damping of the contact condition against drift, J v̇ = −J̇v − k J v, 1/s.
     pub contact_damping: f64,
-    /// Horizon over which joint position limits are turned into acceleration bounds, s.
+    /// Horizon over which joint position limits are turned into
+    /// acceleration bounds, s.
     pub joint_limit_horizon: f64,
+    /// Horizon over which joint speed limits are turned into acceleration
+    /// bounds (q̇ + q̈h within the limits), s; at least the control period.
+    pub joint_speed_horizon: f64,
     /// Smallest normal force per corner of a sole in contact, N.
     pub min_corner_force: f64,
     /// A hard level missed by at most this least-squares slack (its rows'
@@ -45,6 +49,7 @@ impl Default for HardSettings {
             friction_coefficient: 0.7,
             contact_damping: 20.0,
             joint_limit_horizon: 0.05,
+            joint_speed_horizon: 0.005,
             min_corner_force: 0.0,
             max_hard_slack: 0.01,
         }
@@ -61,6 +66,9 @@ impl HardSettings {
         }
         if !(self.joint_limit_horizon > 0.0 && self.joint_limit_horizon.is_finite()) {
             return Err(format!("joint_limit_horizon must be positive (s), got {}", self.joint_limit_horizon));
+        }
+        if !(self.joint_speed_horizon > 0.0 && self.joint_speed_horizon.is_finite()) {
+            return Err(format!("joint_speed_horizon must be positive (s), got {}", self.joint_speed_horizon));
         }
         if !(self.max_hard_slack >= 0.0 && self.max_hard_slack.is_finite()) {
             return Err(format!("max_hard_slack must be ≥ 0, got {}", self.max_hard_slack));
@@ -207,17 +215,22 @@ impl HardConstraints {
             inequality += 1;
         }
 
-        // Joint limits as acceleration bounds: position over the horizon h
-        // (q + q̇h + ½q̈h² within limits), speed over one period.
+        // Joint limits as acceleration bounds over the horizon h: position
+        // (q + q̇h + ½q̈h² within limits) and speed (q̇ + q̈h within limits).
+        // Speed over one control period instead lets a joint take the whole
+        // remaining speed in 1 ms and then demands the opposite; those
+        // bounds left the hard level infeasible for a tick or two after
+        // touchdowns.
         let h = self.settings.joint_limit_horizon;
+        let speed_horizon = self.settings.joint_speed_horizon.max(period);
         for joint in &robot.joints {
             let (q, v) = (qpos[joint.qpos_index], model.velocity[joint.dof_index]);
             let (lo, hi) = joint.position_limits;
             let mut lower = 2.0 * (lo - q - v * h) / (h * h);
             let mut upper = 2.0 * (hi - q - v * h) / (h * h);
             if joint.velocity_limit.is_finite() {
-                lower = lower.max((-joint.velocity_limit - v) / period);
-                upper = upper.min((joint.velocity_limit - v) / period);
+                lower = lower.max((-joint.velocity_limit - v) / speed_horizon);
+                upper = upper.min((joint.velocity_limit - v) / speed_horizon);
             }
             if lower > upper {
                 // Past a limit already: brake as hard as the bounds allow, never infeasible.
