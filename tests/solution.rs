@@ -3,7 +3,7 @@
 //! to 1e-6 N, and the torque limits — including the far reach with a step,
 //! where inequalities are active and the contact set changes.
 
-use stepstack::controller::{TickOutcome, CORNERS, SOLES};
+use stepstack::controller::{TickOutcome, CORNERS};
 use stepstack::scenario::{run_reach, Mode, ReachSettings};
 
 mod common;
@@ -31,10 +31,10 @@ fn solutions_meet_dynamics_contacts_friction_and_torque_limits() {
         }
         let x = controller.solution().unwrap();
         let contact = controller.balance().in_contact;
-        for s in 0..SOLES {
+        for (s, &sole_in_contact) in contact.iter().enumerate() {
             for c in 0..CORNERS {
                 let f = controller.hard().corner_force(x, s * CORNERS + c);
-                if contact[s] {
+                if sole_in_contact {
                     // Unilateral: f_z ≥ 0; pyramid: |f_x|, |f_y| ≤ μ' f_z.
                     worst_friction = worst_friction.max(-f.z).max(f.x.abs() - mu * f.z).max(f.y.abs() - mu * f.z);
                 } else {

@@ -163,9 +163,9 @@ impl HardConstraints {
         // The pyramid is inscribed in the friction cone (|f_x|, |f_y| ≤ μ f_n/√2),
         // so no corner force ever asks for more than μ f_n of friction.
         let mu = self.settings.friction_coefficient / std::f64::consts::SQRT_2;
-        for s in 0..SOLES {
+        for (s, &sole_in_contact) in in_contact.iter().enumerate() {
             let frame = &model.frames[model.sole_frame(s)];
-            if in_contact[s] {
+            if sole_in_contact {
                 // Contact condition (2) with drift damping: J v̇ = −J̇v − k J v.
                 for r in 0..6 {
                     for c in 0..nv {
@@ -177,7 +177,7 @@ impl HardConstraints {
             row += 6;
             for c in 0..CORNERS {
                 let k = s * CORNERS + c;
-                if in_contact[s] {
+                if sole_in_contact {
                     // Unilateral normal force (3) and the friction pyramid |f_t| ≤ μ f_n.
                     let (fx, fy, fz) = (self.force_column(k, 0), self.force_column(k, 1), self.force_column(k, 2));
                     level.inequality_matrix[(inequality, fz)] = 1.0;
