@@ -11,7 +11,6 @@ use std::sync::atomic::Ordering;
 use stepstack::controller::{Controller, ControllerSettings};
 use stepstack::hqp::QpSolver;
 use stepstack::runner::{Measurement, Simulation};
-use stepstack::scenario::{default_ball, stack as scenario_stack, Mode, ReachSettings};
 
 mod common;
 #[path = "common/counting_allocator.rs"]
@@ -27,11 +26,7 @@ static GLOBAL: Counting = Counting;
 fn count_allocations_per_tick(stack: &str, ticks: usize) -> (usize, usize, usize) {
     let robot = common::hrp2();
     let settings = if stack == "cp-step" {
-        let reach = ReachSettings { mode: Mode::CpStep, ..Default::default() };
-        let hand = robot.hands[0].site;
-        let probe = Simulation::new(&robot).unwrap();
-        let ball = default_ball(nalgebra::Vector3::from(probe.data().site_position(hand)));
-        scenario_stack(&robot, Mode::CpStep, &reach, ball)
+        common::cp_step_reach_stack(&robot)
     } else {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/stacks").join(stack);
         ControllerSettings::from_file(path).unwrap()

@@ -15,18 +15,13 @@
 use stepstack::controller::Controller;
 use stepstack::hqp::QpSolver;
 use stepstack::runner::{Measurement, Simulation};
-use stepstack::scenario::{default_ball, stack as scenario_stack, Mode, ReachSettings};
 
 mod common;
 
 #[test]
 fn the_first_ticks_of_the_reach_are_solved_on_the_active_set_path_and_meet_the_hard_level() {
     let robot = common::hrp2();
-    let reach = ReachSettings { mode: Mode::CpStep, ..Default::default() };
-    let hand = robot.hands[0].site;
-    let probe = Simulation::new(&robot).unwrap();
-    let ball = default_ball(nalgebra::Vector3::from(probe.data().site_position(hand)));
-    let mut settings = scenario_stack(&robot, Mode::CpStep, &reach, ball);
+    let mut settings = common::cp_step_reach_stack(&robot);
     settings.hard.joint_speed_horizon = 0.05;
     let mut controller = Controller::new(&robot, settings).unwrap();
     let mut simulation = Simulation::new(&robot).unwrap();

@@ -4,8 +4,10 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use stepstack::controller::ControllerSettings;
 use stepstack::robot::{Robot, RobotData};
-use stepstack::runner::Measurement;
+use stepstack::runner::{Measurement, Simulation};
+use stepstack::scenario::{default_ball, stack, Mode, ReachSettings};
 
 pub mod hqp;
 
@@ -16,6 +18,15 @@ pub fn hrp2_description() -> PathBuf {
 
 pub fn hrp2() -> Arc<Robot> {
     Arc::new(Robot::from_description_file(hrp2_description()).expect("the shipped robot loads"))
+}
+
+/// The stack of the paper's reach in cp-step mode: the first hand toward
+/// its default ball (ahead of where the hand starts, out of reach).
+pub fn cp_step_reach_stack(robot: &Arc<Robot>) -> ControllerSettings {
+    let reach = ReachSettings { mode: Mode::CpStep, ..Default::default() };
+    let probe = Simulation::new(robot).expect("the shipped robot loads");
+    let ball = default_ball(nalgebra::Vector3::from(probe.data().site_position(robot.hands[0].site)));
+    stack(robot, Mode::CpStep, &reach, ball)
 }
 
 /// A small deterministic generator, so tests need no extra crate.
