@@ -95,6 +95,18 @@ fn targets_across_the_front_half_space_are_reached_with_a_step_chosen_from_the_c
     }
 }
 
+/// The end state the multi-step and turning reaches are held to: standing,
+/// the hand within 2 cm, the CoM at rest (< 2 cm/s), the CP never more than
+/// 1 cm outside its task's polygon, no fallback tick.
+fn assert_reached_at_rest(hand: &str, ball: Vector3<f64>, report: &ReachReport) {
+    assert!(!report.fell(), "{hand} hand, ball {ball:?}: {:?}", report.end);
+    assert!(report.final_hand_distance < 0.02, "{hand} hand, ball {ball:?}: {:.1} mm short", report.final_hand_distance * 1e3);
+    assert!(report.final_com_speed < 0.02, "{hand} hand, ball {ball:?}: CoM at {:.1} mm/s", report.final_com_speed * 1e3);
+    let excursion = report.worst_capture_point_excursion.unwrap();
+    assert!(excursion < 0.01, "{hand} hand, ball {ball:?}: the CP left its polygon by {:.1} mm", excursion * 1e3);
+    assert_eq!(report.fallback_ticks, 0, "{hand} hand, ball {ball:?}");
+}
+
 #[test]
 fn targets_that_need_several_steps_are_reached_by_stepping_again() {
     // Balls 1.25 m ahead, 1.1 m ahead and 0.6 m out on the reaching hand's
@@ -114,14 +126,9 @@ fn targets_that_need_several_steps_are_reached_by_stepping_again() {
         let settings = ReachSettings { mode: Mode::CpStep, hand: hand.into(), ball: Some(ball), duration: 8.0, ..Default::default() };
         let report = run_reach(&robot, &settings, |_| {}).expect("the scenario runs");
         println!("{hand}: {:?}; timeline {:?}", report.end, report.timeline);
-        assert!(!report.fell(), "{hand} hand, ball {ball:?}: {:?}", report.end);
+        assert_reached_at_rest(hand, ball, &report);
         assert!(report.timeline.touchdowns.len() >= 2, "{hand} hand, ball {ball:?}: {} steps", report.timeline.touchdowns.len());
-        assert!(report.final_hand_distance < 0.02, "{hand} hand, ball {ball:?}: {:.1} mm short", report.final_hand_distance * 1e3);
-        assert!(report.final_com_speed < 0.02, "{hand} hand, ball {ball:?}: CoM at {:.1} mm/s", report.final_com_speed * 1e3);
         assert!(report.final_capture_point_offset < 0.01, "{hand} hand, ball {ball:?}: |ξ − r_c| = {:.1} mm", report.final_capture_point_offset * 1e3);
-        let excursion = report.worst_capture_point_excursion.unwrap();
-        assert!(excursion < 0.01, "{hand} hand, ball {ball:?}: the CP left its polygon by {:.1} mm", excursion * 1e3);
-        assert_eq!(report.fallback_ticks, 0, "{hand} hand, ball {ball:?}");
     }
 }
 
@@ -142,13 +149,8 @@ fn a_ball_across_the_body_is_reached_with_a_turning_step() {
         })
         .expect("the scenario runs");
         println!("{hand}: {:?}; sole yaws {yaws:?}; timeline {:?}", report.end, report.timeline);
-        assert!(!report.fell(), "{hand} hand, ball {ball:?}: {:?}", report.end);
+        assert_reached_at_rest(hand, ball, &report);
         let turned = yaws.iter().map(|y| y * turn_sign).fold(f64::NEG_INFINITY, f64::max);
         assert!(turned > 0.1, "{hand} hand: no sole turned toward the ball by 0.1 rad (yaws {yaws:?})");
-        assert!(report.final_hand_distance < 0.02, "{hand} hand, ball {ball:?}: {:.1} mm short", report.final_hand_distance * 1e3);
-        assert!(report.final_com_speed < 0.02, "{hand} hand, ball {ball:?}: CoM at {:.1} mm/s", report.final_com_speed * 1e3);
-        let excursion = report.worst_capture_point_excursion.unwrap();
-        assert!(excursion < 0.01, "{hand} hand, ball {ball:?}: the CP left its polygon by {:.1} mm", excursion * 1e3);
-        assert_eq!(report.fallback_ticks, 0, "{hand} hand, ball {ball:?}");
     }
 }
