@@ -9,8 +9,8 @@ use std::time::{Duration, Instant};
 
 use stepstack::controller::{Controller, ControllerSettings};
 use stepstack::robot::{Robot, RobotData};
-use stepstack::runner::Simulation;
-use stepstack::scenario::{run_reach, Mode, ReachSettings};
+use stepstack::plant::Simulation;
+use stepstack::app::scenario::{run_reach, Mode, ReachSettings};
 use stepstack::sim::Data;
 
 fn median(mut samples: Vec<Duration>) -> Duration {
@@ -76,11 +76,10 @@ impl Split {
         self.solve.push(t.solve);
         self.torque.push(t.torque_recovery);
         self.total.push(t.total);
-        if let Some(hqp) = controller.hqp() {
-            self.levels.resize(hqp.reports().len(), Vec::new());
-            for (k, report) in hqp.reports().iter().enumerate() {
-                self.levels[k].push(report.solve_time);
-            }
+        let hqp = controller.hqp();
+        self.levels.resize(hqp.reports().len(), Vec::new());
+        for (k, report) in hqp.reports().iter().enumerate() {
+            self.levels[k].push(report.solve_time);
         }
     }
     fn print(self, name: &str, level_names: &[String]) {
@@ -104,8 +103,8 @@ impl Split {
 fn stack(robot: &Arc<Robot>, file: &str, seconds: f64) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/stacks").join(file);
     let settings = ControllerSettings::from_file(path).unwrap();
-    let mut controller = Controller::new(robot, settings).unwrap();
     let mut simulation = Simulation::new(robot).unwrap();
+    let mut controller = Controller::new(robot, settings, &simulation.measurement()).unwrap();
     let mut split = Split::new();
     for _ in 0..(seconds * 1000.0) as usize {
         if simulation.tick(&mut controller).is_err() {

@@ -17,7 +17,7 @@ use std::sync::{Arc, Mutex};
 
 use nalgebra::Vector3;
 use stepstack::robot::Robot;
-use stepstack::scenario::{run_reach, Mode, ReachReport, ReachSettings};
+use stepstack::app::scenario::{run_reach, Mode, ReachReport, ReachSettings};
 
 /// Simulated time of each run, s: longer than the CLI's 5 s so that reaches
 /// of three or four steps can finish.

@@ -1,24 +1,63 @@
-//! stepstack: whole-body inverse dynamics as a strict-priority hierarchical QP,
-//! with a capture-point task and automatic stepping, simulated in MuJoCo.
+//! stepstack: whole-body inverse dynamics as a strict-priority hierarchical
+//! QP, with a capture-point task and automatic stepping, on MuJoCo.
 //!
-//! Data flows one way per tick: measured state → [`robot::RobotData`] (model
-//! quantities) → [`stepping`] (contact set) → [`tasks`] and the hard level
-//! (rows) → [`hqp`] (strict-priority cascade) → τ. [`controller`] wires a
-//! tick; [`runner`] steps the MuJoCo plant around it.
+//! Data flows one way per tick: a [`Measurement`] (joint and base state,
+//! sole force sensors) → the model quantities ([`RobotData`]: M, b,
+//! Jacobians, J̇v, CoM) → the stepping machine ([`stepping`]: the contact
+//! set) → the hard level ([`constraints`]) and the tasks' rows ([`tasks`]) →
+//! the strict-priority cascade ([`HierarchicalQp`]) → τ. A [`Controller`]
+//! wires one tick; [`plant`] steps a headless MuJoCo simulation around it.
+//!
+//! ```no_run
+//! use std::sync::Arc;
+//! use stepstack::{stacks, Controller, Measurement, Robot};
+//!
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let robot = Arc::new(Robot::from_description_file("mjcf/hrp2_like.toml")?);
+//! let mut data = stepstack::sim::Data::new(&robot.model)?;
+//! data.reset_to_keyframe(robot.nominal_key)?;
+//! data.forward()?;
+//! let mut controller = Controller::new(&robot, stacks::standing(), &Measurement::of(&data))?;
+//! let mut tau = vec![0.0; robot.model.nu()];
+//! for _ in 0..1000 {
+//!     data.step1()?;
+//!     controller.tick(&Measurement::of(&data), &mut tau)?;
+//!     data.ctrl_mut().copy_from_slice(&tau);
+//!     data.step2()?;
+//! }
+//! # Ok(())
+//! # }
+//! ```
+//!
+//! The core (everything but [`app`] and [`urdf`]) needs no more than
+//! nalgebra, Clarabel, serde and TOML; the app (feature `app`, on by
+//! default) adds the command line, logs, plots and video.
+#![deny(unsafe_code)]
 #![deny(unsafe_op_in_unsafe_fn)]
 
 pub mod balance;
+pub mod constraints;
 pub mod controller;
-pub mod experiment;
 pub mod hqp;
-pub mod log;
-pub mod plot;
+pub mod plant;
 pub mod robot;
-pub mod runner;
-pub mod scenario;
+#[allow(unsafe_code)]
 pub mod sim;
+pub mod stacks;
 pub mod stepping;
-pub mod summary;
 pub mod tasks;
+
+#[cfg(feature = "app")]
+pub mod app;
+#[cfg(feature = "urdf")]
 pub mod urdf;
-pub mod video;
+
+pub use controller::{
+    BalanceState, Controller, ControllerBuilder, ControllerError, ControllerSettings, LevelSettings, Measurement, TickOutcome,
+    TickTimings,
+};
+pub use hqp::{HierarchicalQp, HqpSettings, HqpStatus, Level};
+pub use robot::{Robot, RobotData, RobotDescription, RobotError};
+pub use sim::{Data, Model, SimError};
+pub use stepping::{StepPhase, SteppingSettings};
+pub use tasks::{Task, TaskContext, TaskRows, TaskSettings};

@@ -9,11 +9,11 @@ use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use nalgebra::Vector3;
 
-use stepstack::controller::{Controller, ControllerSettings};
-use stepstack::experiment::{run_reach_experiment, Film, Outputs};
+use stepstack::app::experiment::{run_reach_experiment, Film, Outputs};
+use stepstack::app::scenario::{Mode, ReachSettings, StackTuning};
+use stepstack::plant::{RunEnd, Simulation};
 use stepstack::robot::Robot;
-use stepstack::runner::{RunEnd, Simulation};
-use stepstack::scenario::{Mode, ReachSettings};
+use stepstack::{stacks, Controller, ControllerSettings};
 
 const DEFAULT_ROBOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/mjcf/hrp2_like.toml");
 
@@ -196,23 +196,24 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
                 }
                 None => None,
             };
-            let settings = ReachSettings { mode: mode.into(), hand, ball, duration, step_height, controller, ..Default::default() };
-            // Builds (and so validates) the stack the run will use.
+            let tuning = StackTuning { step_height, ..StackTuning::default() };
+            let settings = ReachSettings { mode: mode.into(), hand, ball, duration, tuning, controller };
+            // Validates the stack the run will use.
             let check_ball = ball.unwrap_or_else(|| Vector3::new(1.0, 0.0, 1.0));
-            Controller::new(&robot, stepstack::scenario::stack(&robot, settings.mode, &settings, check_ball)).map_err(|e| e.to_string())?;
+            settings.stack(&robot, check_ball).validate(&robot).map_err(|e| e.to_string())?;
             let film = if video { Film::Video } else if frames { Film::Frames } else { Film::None };
             if film != Film::None {
                 stepstack::sim::render::offscreen_available().map_err(|e| e.to_string())?;
             }
             if film == Film::Video {
-                stepstack::video::ffmpeg_available().map_err(|e| e.to_string())?;
+                stepstack::app::video::ffmpeg_available().map_err(|e| e.to_string())?;
             }
             let outputs = Outputs { folder: out, csv: true, plots: !no_plots, film, fps, width: size.0, height: size.1, log_every };
             let bar = progress_bar(duration, &format!("reach ({})", settings.mode.name()));
             let result = run_reach_experiment(&robot, &settings, &outputs, |t| bar.set_position((t * 1000.0).round() as u64));
             bar.finish_and_clear();
             let experiment = result.map_err(|e| e.to_string())?;
-            print!("{}", stepstack::summary::reach_summary(&robot, &settings, &experiment));
+            print!("{}", stepstack::app::summary::reach_summary(&robot, &settings, &experiment));
             Ok(ExitCode::SUCCESS)
         }
         Command::Import { urdf, robot_file, out } => {
@@ -226,12 +227,11 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
         Command::Stand { duration, config } => {
             let robot = load_robot(&cli.robot)?;
             let settings = match config {
-                Some(path) => ControllerSettings::from_file(path),
-                None => ControllerSettings::from_toml_str(stepstack::scenario::STANDING_STACK, Path::new("standing.toml")),
-            }
-            .map_err(|e| e.to_string())?;
-            let mut controller = Controller::new(&robot, settings).map_err(|e| e.to_string())?;
+                Some(path) => ControllerSettings::from_file(path).map_err(|e| e.to_string())?,
+                None => stacks::standing(),
+            };
             let mut simulation = Simulation::new(&robot).map_err(|e| e.to_string())?;
+            let mut controller = Controller::new(&robot, settings, &simulation.measurement()).map_err(|e| e.to_string())?;
             let start = controller_com(&mut simulation, &robot);
             let bar = progress_bar(duration, "stand");
             let report = simulation.run_observed(duration, &mut controller, |d| bar.set_position((d.time() * 1000.0).round() as u64));
@@ -240,9 +240,7 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             println!("stepstack stand: {} on MuJoCo {}", robot.description.name, stepstack::sim::mujoco_version());
             match &report.end {
                 RunEnd::Completed => println!("outcome: stood {:.2} s", report.time),
-                RunEnd::Fell(fall) => println!("outcome: {fall}"),
-                RunEnd::SimulationFailed(e) => println!("outcome: simulation failed: {e}"),
-                RunEnd::ControllerFailed(e) => println!("outcome: controller failed: {e}"),
+                end => println!("outcome: {end}"),
             }
             println!("CoM moved {:.2} mm; fallback ticks {}", (end - start).norm() * 1e3, controller.fallback_count());
             for w in stepstack::sim::take_warnings() {

@@ -8,9 +8,9 @@
 use std::path::Path;
 use std::sync::atomic::Ordering;
 
-use stepstack::controller::{Controller, ControllerSettings};
 use stepstack::hqp::QpSolver;
-use stepstack::runner::{Measurement, Simulation};
+use stepstack::plant::Simulation;
+use stepstack::{Controller, ControllerSettings, Measurement};
 
 mod common;
 #[path = "common/counting_allocator.rs"]
@@ -31,8 +31,8 @@ fn count_allocations_per_tick(stack: &str, ticks: usize) -> (usize, usize, usize
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/stacks").join(stack);
         ControllerSettings::from_file(path).unwrap()
     };
-    let mut controller = Controller::new(&robot, settings).unwrap();
     let mut simulation = Simulation::new(&robot).unwrap();
+    let mut controller = Controller::new(&robot, settings, &simulation.measurement()).unwrap();
     let nu = robot.model.nu();
     let mut tau = vec![0.0; nu];
     let mut worst = 0;
@@ -54,7 +54,7 @@ fn count_allocations_per_tick(stack: &str, ticks: usize) -> (usize, usize, usize
         if tick > 0 {
             worst = worst.max(count);
             total += count;
-            let hqp = controller.hqp().expect("the stack has levels");
+            let hqp = controller.hqp();
             fallbacks += hqp
                 .reports()
                 .iter()

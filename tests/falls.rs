@@ -3,16 +3,19 @@
 
 mod common;
 
-use stepstack::runner::{Measurement, RunEnd, Simulation};
+use std::convert::Infallible;
+
+use stepstack::plant::{ControlFn, RunEnd, Simulation};
+use stepstack::Measurement;
 
 #[test]
 fn zero_torques_fall_within_three_seconds_and_the_detector_says_so() {
     let robot = common::hrp2();
     let mut simulation = Simulation::new(&robot).unwrap();
-    let mut limp = |_: &Measurement, tau: &mut [f64]| -> Result<(), String> {
+    let mut limp = ControlFn(|_: &Measurement, tau: &mut [f64]| -> Result<(), Infallible> {
         tau.fill(0.0);
         Ok(())
-    };
+    });
     let report = simulation.run(3.0, &mut limp);
     let fall = report.fall().unwrap_or_else(|| panic!("the limp robot must fall, run ended {:?}", report.end));
     assert!(fall.time < 3.0);
@@ -25,7 +28,7 @@ fn a_rigid_pd_hold_stands_five_seconds() {
     let mut simulation = Simulation::new(&robot).unwrap();
     let start = simulation.data().body_position(robot.root);
     let mut hold = common::PdHold::new(&robot, 2000.0);
-    let mut control = |m: &Measurement, tau: &mut [f64]| hold.control(m, tau);
+    let mut control = ControlFn(|m: &Measurement, tau: &mut [f64]| hold.control(m, tau));
     let report = simulation.run(5.0, &mut control);
     assert!(matches!(report.end, RunEnd::Completed), "run ended {:?}", report.end);
     let end = simulation.data().body_position(robot.root);

@@ -162,7 +162,7 @@ fn non_finite_and_invalid_inputs_do_not_panic() {
 
     hqp.level_mut(0).inequality_lower[0] = -1.0;
     hqp.level_mut(1).equality_target = DVector::zeros(3); // shape change
-    assert_eq!(hqp.solve(), HqpStatus::Failed);
+    assert_eq!(hqp.solve(), HqpStatus::ShapeChanged);
     assert_eq!(
         hqp.input_issue().map(|issue| issue.kind),
         Some(InputIssueKind::ShapeChanged)

@@ -12,9 +12,9 @@
 //! primal method must answer instead, from the feasible start x₀ (without
 //! it, Clarabel answers that tick and this test fails).
 
-use stepstack::controller::Controller;
 use stepstack::hqp::QpSolver;
-use stepstack::runner::{Measurement, Simulation};
+use stepstack::plant::Simulation;
+use stepstack::{Controller, Measurement};
 
 mod common;
 
@@ -23,8 +23,8 @@ fn the_first_ticks_of_the_reach_are_solved_on_the_active_set_path_and_meet_the_h
     let robot = common::hrp2();
     let mut settings = common::cp_step_reach_stack(&robot);
     settings.hard.joint_speed_horizon = 0.05;
-    let mut controller = Controller::new(&robot, settings).unwrap();
     let mut simulation = Simulation::new(&robot).unwrap();
+    let mut controller = Controller::new(&robot, settings, &simulation.measurement()).unwrap();
     let mut tau = vec![0.0; robot.model.nu()];
     for tick in 0..20 {
         simulation.data_mut().step1().unwrap();
@@ -32,7 +32,7 @@ fn the_first_ticks_of_the_reach_are_solved_on_the_active_set_path_and_meet_the_h
         let (qpos, qvel, sensordata) = (d.qpos().to_vec(), d.qvel().to_vec(), d.sensordata().to_vec());
         let measurement = Measurement { time: d.time(), qpos: &qpos, qvel: &qvel, sensordata: &sensordata };
         controller.tick(&measurement, &mut tau).unwrap();
-        let hqp = controller.hqp().unwrap();
+        let hqp = controller.hqp();
         for (index, report) in hqp.reports().iter().enumerate().chain(std::iter::once((hqp.level_count(), hqp.regularization_report()))) {
             assert_ne!(report.solver, QpSolver::ClarabelFallback, "tick {tick}, level {index}: {report:?}");
         }

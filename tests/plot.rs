@@ -9,10 +9,10 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Vector2, Vector3};
 use stepstack::controller::TickOutcome;
-use stepstack::log::LogRow;
-use stepstack::plot::{plot_forward_motion, plot_top_view, PlotError, FORWARD_SIZE, TOP_VIEW_SIZE};
-use stepstack::runner::{Fall, FallCause};
-use stepstack::scenario::Timeline;
+use stepstack::app::log::LogRow;
+use stepstack::app::plot::{plot_forward_motion, plot_top_view, PlotError, FORWARD_SIZE, TOP_VIEW_SIZE};
+use stepstack::plant::{Fall, FallCause};
+use stepstack::app::scenario::Timeline;
 use stepstack::stepping::StepPhase;
 
 const RIGHT: usize = 0;

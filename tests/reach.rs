@@ -4,7 +4,7 @@
 //! and the CP at most 1 cm outside the polygon its task is given.
 
 use nalgebra::Vector3;
-use stepstack::scenario::{run_reach, Mode, ReachReport, ReachSettings};
+use stepstack::app::scenario::{run_reach, Mode, ReachReport, ReachSettings};
 
 mod common;
 

@@ -10,7 +10,7 @@ use std::sync::Arc;
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
 use stepstack::sim::{Data, Marker, Model, OffscreenRenderer, RenderError};
-use stepstack::video::{write_png, VideoError, VideoWriter};
+use stepstack::app::video::{write_png, VideoError, VideoWriter};
 
 const MODEL: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/mjcf/hrp2_like.xml");
 

@@ -3,8 +3,8 @@
 
 use std::path::Path;
 
-use stepstack::controller::{Controller, ControllerSettings, TickOutcome};
-use stepstack::runner::Measurement;
+use stepstack::plant::Simulation;
+use stepstack::{Controller, ControllerSettings, Measurement, TickOutcome};
 
 mod common;
 
@@ -12,7 +12,7 @@ fn refused(text: &str) -> String {
     let robot = common::hrp2();
     match ControllerSettings::from_toml_str(text, Path::new("stack.toml")) {
         Err(e) => e.to_string(),
-        Ok(settings) => match Controller::new(&robot, settings) {
+        Ok(settings) => match Controller::new(&robot, settings, &Simulation::new(&robot).unwrap().measurement()) {
             Err(e) => e.to_string(),
             Ok(_) => panic!("settings must be refused:\n{text}"),
         },
@@ -46,7 +46,8 @@ fn a_capture_point_approach_gain_must_be_positive() {
     // `inf` is accepted: the paper's row exactly.
     let text = "[[levels]]\ntasks = [{ kind = \"capture-point\", polygon = \"support\", approach_gain = inf }]\n";
     let settings = ControllerSettings::from_toml_str(text, Path::new("cp.toml")).unwrap();
-    assert!(Controller::new(&common::hrp2(), settings).is_ok());
+    let robot = common::hrp2();
+    assert!(Controller::new(&robot, settings, &Simulation::new(&robot).unwrap().measurement()).is_ok());
 }
 
 #[test]
@@ -68,12 +69,12 @@ fn a_nan_in_the_state_gives_a_status_and_a_finite_fallback() {
     let robot = common::hrp2();
     let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/stacks/standing.toml")).unwrap();
     let settings = ControllerSettings::from_toml_str(&text, Path::new("standing.toml")).unwrap();
-    let mut controller = Controller::new(&robot, settings).unwrap();
     let mut qpos = robot.nominal_qpos.as_slice().to_vec();
     let qvel = vec![0.0; robot.model.nv()];
     let sensors = vec![0.0; 64];
     let mut tau = vec![0.0; robot.model.nu()];
     let good = Measurement { time: 0.0, qpos: &qpos, qvel: &qvel, sensordata: &sensors };
+    let mut controller = Controller::new(&robot, settings, &good).unwrap();
     assert_eq!(controller.tick(&good, &mut tau).unwrap(), TickOutcome::Solved);
     qpos[10] = f64::NAN;
     let bad = Measurement { time: 0.001, qpos: &qpos, qvel: &qvel, sensordata: &sensors };

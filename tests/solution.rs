@@ -3,8 +3,9 @@
 //! to 1e-6 N, and the torque limits — including the far reach with a step,
 //! where inequalities are active and the contact set changes.
 
-use stepstack::controller::{TickOutcome, CORNERS};
-use stepstack::scenario::{run_reach, Mode, ReachSettings};
+use stepstack::constraints::{HardSettings, CORNERS};
+use stepstack::TickOutcome;
+use stepstack::app::scenario::{run_reach, Mode, ReachSettings};
 
 mod common;
 
@@ -12,7 +13,7 @@ mod common;
 fn solutions_meet_dynamics_contacts_friction_and_torque_limits() {
     let robot = common::hrp2();
     let settings = ReachSettings { mode: Mode::CpStep, ..Default::default() };
-    let mu = stepstack::controller::HardSettings::default().friction_coefficient / std::f64::consts::SQRT_2;
+    let mu = HardSettings::default().friction_coefficient / std::f64::consts::SQRT_2;
     let mut checked = 0;
     let mut worst_dynamics: f64 = 0.0;
     let mut worst_friction: f64 = 0.0;
@@ -29,7 +30,7 @@ fn solutions_meet_dynamics_contacts_friction_and_torque_limits() {
         if controller.torque_clamp() == 0.0 {
             worst_dynamics = worst_dynamics.max(controller.dynamics_residual());
         }
-        let x = controller.solution().unwrap();
+        let x = controller.solution();
         let contact = controller.balance().in_contact;
         for (s, &sole_in_contact) in contact.iter().enumerate() {
             for c in 0..CORNERS {

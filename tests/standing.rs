@@ -5,8 +5,8 @@ mod common;
 use std::path::Path;
 
 use nalgebra::Vector3;
-use stepstack::controller::{Controller, ControllerSettings, TickOutcome};
-use stepstack::runner::Simulation;
+use stepstack::plant::Simulation;
+use stepstack::{Controller, ControllerSettings, TickOutcome};
 
 fn stack(name: &str) -> ControllerSettings {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/stacks").join(name);
@@ -17,7 +17,7 @@ fn stack(name: &str) -> ControllerSettings {
 fn stands_ten_seconds_with_com_and_posture_tasks() {
     let robot = common::hrp2();
     let mut simulation = Simulation::new(&robot).unwrap();
-    let mut controller = Controller::new(&robot, stack("standing.toml")).unwrap();
+    let mut controller = Controller::new(&robot, stack("standing.toml"), &simulation.measurement()).unwrap();
     let sole_start: Vec<Vector3<f64>> = robot.soles.iter().map(|s| Vector3::from(simulation.data().site_position(s.site))).collect();
     let mut com_start = None;
     let (mut com_drift, mut sole_slide, mut sole_tilt): (f64, f64, f64) = (0.0, 0.0, 0.0);
@@ -52,7 +52,7 @@ fn stands_ten_seconds_with_com_and_posture_tasks() {
 fn reaches_within_range_and_stays_up() {
     let robot = common::hrp2();
     let mut simulation = Simulation::new(&robot).unwrap();
-    let mut controller = Controller::new(&robot, stack("reaching.toml")).unwrap();
+    let mut controller = Controller::new(&robot, stack("reaching.toml"), &simulation.measurement()).unwrap();
     let (hand, _) = robot.hand("right").unwrap();
     let hand_site = robot.hands[hand].site;
     let start = Vector3::from(simulation.data().site_position(hand_site));
@@ -98,14 +98,12 @@ fn a_user_task_from_plain_rows_takes_its_priority() {
         }),
     );
     let mut simulation = Simulation::new(&robot).unwrap();
-    let mut controller = Controller::new(&robot, stack("standing.toml")).unwrap();
     // Priority 2: below the CoM and trunk levels, above the posture level.
-    controller.add_task(2, Box::new(task)).unwrap();
+    let mut controller = Controller::builder(&robot, stack("standing.toml")).task(2, Box::new(task)).build(&simulation.measurement()).unwrap();
     for _ in 0..1500 {
         assert!(simulation.tick(&mut controller).unwrap().is_none());
     }
     let angle = simulation.data().qpos()[q_index];
     assert!((angle - 0.3).abs() < 1e-3, "head yaw at {angle} rad, the user task asks 0.3 rad (±1 mrad)");
     assert_eq!(controller.level_names()[3], "head-yaw");
-    assert!(controller.add_task(0, Box::new(UserTask::dynamic("late", nv, 1, 0, Box::new(|_, _, _, _, _, _| {})))).is_err());
 }

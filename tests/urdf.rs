@@ -9,8 +9,8 @@ use std::sync::Arc;
 use nalgebra::{DVector, Vector3};
 use stepstack::controller::{Controller, ControllerSettings, TickOutcome};
 use stepstack::robot::{Robot, RobotData};
-use stepstack::runner::Simulation;
-use stepstack::scenario::{run_reach, Mode, ReachSettings};
+use stepstack::plant::Simulation;
+use stepstack::app::scenario::{run_reach, Mode, ReachSettings};
 use stepstack::urdf::{import, ImportError};
 
 fn root() -> PathBuf {
@@ -320,7 +320,7 @@ fn stack(name: &str) -> ControllerSettings {
 /// the ticks whose solve fell back.
 fn stand(robot: &Arc<Robot>, seconds: f64) -> (f64, f64, Vec<usize>) {
     let mut simulation = Simulation::new(robot).unwrap();
-    let mut controller = Controller::new(robot, stack("standing.toml")).unwrap();
+    let mut controller = Controller::new(robot, stack("standing.toml"), &simulation.measurement()).unwrap();
     let sole_start: Vec<Vector3<f64>> = robot.soles.iter().map(|s| Vector3::from(simulation.data().site_position(s.site))).collect();
     let mut com_start = None;
     let (mut com_drift, mut sole_slide): (f64, f64) = (0.0, 0.0);

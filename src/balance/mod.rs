@@ -1,6 +1,7 @@
 //! Balance geometry: the linear inverted pendulum and its capture point
-//! (paper Section III), convex support polygons, and the inequality rows that
-//! keep the capture point (paper eq. 13–16) or the CoM inside a polygon.
+//! (paper Section III), convex support polygons, the inequality rows that
+//! keep the capture point (paper eq. 13–16) or the CoM inside a polygon, and
+//! the support regions a tick's balance tasks are given ([`SupportRegions`]).
 //!
 //! Conventions used throughout this module:
 //! - All positions are horizontal world coordinates in metres (`x` forward,
@@ -14,6 +15,7 @@
 pub mod capture_point_rows;
 pub mod lip;
 pub mod polygon;
+mod support;
 
 pub use capture_point_rows::{
     capture_point_bounds, capture_point_bounds_approaching, capture_point_gain, com_position_bounds, next_tick_capture_point,
@@ -21,6 +23,7 @@ pub use capture_point_rows::{
 };
 pub use lip::LinearInvertedPendulum;
 pub use polygon::{ConvexPolygon, MAX_HULL_POINTS, MAX_VERTICES};
+pub use support::{SettleRule, StepReach, SupportRegions};
 
 /// Errors of the balance geometry. Every constructor and row builder reports
 /// bad input through this type instead of panicking, because these functions

@@ -408,10 +408,19 @@ pub enum HqpStatus {
     /// Crossed or unreachable bounds (`l > u`, `l = +∞` or `u = −∞`); x is
     /// zero. [`HierarchicalQp::input_issue`] says where.
     Invalid,
-    /// A level's QP failed (see [`HierarchicalQp::reports`]; lower levels
-    /// still ran without it), or a level's shapes changed since
-    /// construction (x is then zero).
-    Failed,
+    /// Task level `level` (≥ 1, the first that failed) could not be solved
+    /// numerically and was skipped; the lower levels still ran without it.
+    /// x is finite and meets the hard level.
+    LevelFailed {
+        /// Index of the failed level.
+        level: usize,
+    },
+    /// The hard level's own solve failed numerically, or x came out not
+    /// finite; x is zero and must not be used.
+    HardFailed,
+    /// A level's array shapes changed since construction; x is zero.
+    /// [`HierarchicalQp::input_issue`] says where.
+    ShapeChanged,
 }
 
 /// Which array of a [`Level`] an [`InputIssue`] is about.
@@ -627,7 +636,7 @@ impl HierarchicalQp {
 
     /// Level `k` for overwriting its rows in place between solves. Shapes
     /// must not change: if they do, [`solve`](Self::solve) returns
-    /// [`HqpStatus::Failed`]. Panics if `k ≥ level_count()`.
+    /// [`HqpStatus::ShapeChanged`]. Panics if `k ≥ level_count()`.
     pub fn level_mut(&mut self, k: usize) -> &mut Level {
         &mut self.levels[k]
     }
@@ -668,12 +677,12 @@ impl HierarchicalQp {
             return match issue.kind {
                 InputIssueKind::NonFinite => HqpStatus::NonFinite,
                 InputIssueKind::InvalidBounds => HqpStatus::Invalid,
-                InputIssueKind::ShapeChanged => HqpStatus::Failed,
+                InputIssueKind::ShapeChanged => HqpStatus::ShapeChanged,
             };
         }
 
         self.cascade.reset(&self.levels);
-        let mut failed = false;
+        let mut first_failed = None;
         let mut inaccurate = false;
         let mut hard_infeasible = false;
         for index in 0..self.levels.len() {
@@ -683,7 +692,9 @@ impl HierarchicalQp {
             match outcome.report.status {
                 LevelStatus::Optimal => {}
                 LevelStatus::Inaccurate => inaccurate = true,
-                _ => failed = true,
+                _ => {
+                    first_failed.get_or_insert(index);
+                }
             }
             if index == 0 && !outcome.met {
                 hard_infeasible = true;
@@ -703,14 +714,14 @@ impl HierarchicalQp {
             self.regularization_report = report;
         }
         self.solution.copy_from(&self.cascade.point);
-        if !self.solution.iter().all(|value| value.is_finite()) {
+        if !self.solution.iter().all(|value| value.is_finite()) || first_failed == Some(0) {
             self.solution.fill(0.0);
-            return HqpStatus::Failed;
+            return HqpStatus::HardFailed;
         }
-        if failed {
-            HqpStatus::Failed
-        } else if hard_infeasible {
+        if hard_infeasible {
             HqpStatus::HardInfeasible
+        } else if let Some(level) = first_failed {
+            HqpStatus::LevelFailed { level }
         } else if inaccurate {
             HqpStatus::Inaccurate
         } else {

@@ -198,6 +198,11 @@ impl Robot {
         self.hands.iter().enumerate().find(|(_, h)| h.name == name)
     }
 
+    /// Index (into `joints`, the actuator order) of the actuated joint with this name.
+    pub fn joint_index(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+
     /// The sole with this role name.
     pub fn sole_index(&self, name: &str) -> Option<usize> {
         self.soles.iter().position(|s| s.name == name)

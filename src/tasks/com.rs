@@ -52,7 +52,8 @@ impl Task for ComTask {
 }
 
 /// Which polygon a balance inequality uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum PolygonChoice {
     /// The convex hull of the soles in contact.
     Support,

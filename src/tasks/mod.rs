@@ -11,13 +11,17 @@ mod capture_point;
 mod com;
 mod frame;
 mod posture;
+mod settings;
+mod swing_foot;
 mod user;
 
 pub use capture_point::{CapturePointTask, DEFAULT_APPROACH_GAIN};
 pub use com::{ComPolygonTask, ComTask, PolygonChoice};
 pub use frame::{FramePart, FrameTask};
 pub use posture::PostureTask;
-pub use user::UserTask;
+pub use settings::{build_task, gains, parse_axes, AxesError, BuiltTask, HandTaskSettings, TaskSettings, TaskSettingsError};
+pub use swing_foot::SwingFootTask;
+pub use user::{UserRowsFn, UserTask};
 
 use nalgebra::Vector3;
 
@@ -115,8 +119,9 @@ impl<'a> TaskRows<'a> {
     }
 }
 
-/// A task of the stack.
-pub trait Task: Send {
+/// A task of the stack. `Any` lets the controller reach the concrete type
+/// of the tasks it made (a hand task, to give it a new target).
+pub trait Task: std::any::Any + Send {
     /// Name for reports and logs.
     fn name(&self) -> &str;
     /// Number of equality rows this task fills (fixed for its life).

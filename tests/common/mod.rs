@@ -4,10 +4,10 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use stepstack::controller::ControllerSettings;
+use stepstack::plant::Simulation;
 use stepstack::robot::{Robot, RobotData};
-use stepstack::runner::{Measurement, Simulation};
-use stepstack::scenario::{default_ball, stack, Mode, ReachSettings};
+use stepstack::stacks::{self, default_ball, Mode, StackTuning};
+use stepstack::{ControllerSettings, Measurement};
 
 pub mod hqp;
 
@@ -23,10 +23,9 @@ pub fn hrp2() -> Arc<Robot> {
 /// The stack of the paper's reach in cp-step mode: the first hand toward
 /// its default ball (ahead of where the hand starts, out of reach).
 pub fn cp_step_reach_stack(robot: &Arc<Robot>) -> ControllerSettings {
-    let reach = ReachSettings { mode: Mode::CpStep, ..Default::default() };
     let probe = Simulation::new(robot).expect("the shipped robot loads");
     let ball = default_ball(nalgebra::Vector3::from(probe.data().site_position(robot.hands[0].site)));
-    stack(robot, Mode::CpStep, &reach, ball)
+    stacks::reach(robot, Mode::CpStep, &robot.hands[0].name, ball, &StackTuning::default(), None)
 }
 
 /// A small deterministic generator, so tests need no extra crate.
@@ -65,8 +64,8 @@ impl PdHold {
         PdHold { robot: Arc::clone(robot), model_data: RobotData::new(robot).expect("buffers"), kp }
     }
 
-    pub fn control(&mut self, m: &Measurement, tau: &mut [f64]) -> Result<(), String> {
-        self.model_data.update(m.qpos, m.qvel).map_err(|e| e.to_string())?;
+    pub fn control(&mut self, m: &Measurement, tau: &mut [f64]) -> Result<(), stepstack::SimError> {
+        self.model_data.update(m.qpos, m.qvel)?;
         let dt = self.robot.model.timestep();
         for (k, joint) in self.robot.joints.iter().enumerate() {
             let inertia = self.model_data.mass_matrix[(joint.dof_index, joint.dof_index)];

@@ -15,8 +15,8 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::FontStyle;
 
-use crate::log::LogRow;
-use crate::scenario::Timeline;
+use crate::app::log::LogRow;
+use crate::app::scenario::Timeline;
 
 /// The TTF used for every label when `STEPSTACK_PLOT_FONT` is unset.
 pub const DEFAULT_FONT: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";

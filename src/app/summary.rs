@@ -2,10 +2,10 @@
 
 use std::fmt::Write;
 
-use crate::experiment::ExperimentReport;
+use crate::app::experiment::ExperimentReport;
 use crate::robot::Robot;
-use crate::runner::RunEnd;
-use crate::scenario::ReachSettings;
+use crate::plant::RunEnd;
+use crate::app::scenario::ReachSettings;
 
 fn at(time: Option<f64>) -> String {
     time.map(|t| format!("{t:.3} s")).unwrap_or_else(|| "-".into())
@@ -19,9 +19,7 @@ pub fn reach_summary(robot: &Robot, settings: &ReachSettings, experiment: &Exper
     let _ = writeln!(s, "ball at ({:.3}, {:.3}, {:.3}) m", r.ball.x, r.ball.y, r.ball.z);
     let stood = match &r.end {
         RunEnd::Completed => format!("stood the whole {:.2} s", r.time),
-        RunEnd::Fell(fall) => fall.to_string(),
-        RunEnd::SimulationFailed(e) => format!("simulation failed: {e}"),
-        RunEnd::ControllerFailed(e) => format!("controller failed: {e}"),
+        end => end.to_string(),
     };
     let reached = if r.closest_hand_distance < 0.02 { "reached the ball" } else { "missed the ball" };
     let _ = writeln!(s, "outcome: {stood}; {reached} (closest {:.1} mm, final {:.1} mm)", r.closest_hand_distance * 1e3, r.final_hand_distance * 1e3);

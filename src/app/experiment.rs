@@ -5,12 +5,12 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use crate::balance::ConvexPolygon;
-use crate::log::{write_csv, LogRow};
+use crate::app::log::{write_csv, LogRow};
 use crate::robot::Robot;
-use crate::scenario::{run_reach, ReachReport, ReachSettings, ScenarioError, TickView};
+use crate::app::scenario::{run_reach, ReachReport, ReachSettings, ScenarioError, TickView};
 use crate::sim::render::{Marker, OffscreenRenderer, RenderError};
 use crate::sim::Data;
-use crate::video::{write_png, VideoError, VideoWriter};
+use crate::app::video::{write_png, VideoError, VideoWriter};
 
 /// How the run is filmed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -223,13 +223,13 @@ pub fn run_reach_experiment(
         });
         let title = format!("reach, mode {mode}: motion along x");
         let (png, svg) = (outputs.folder.join(format!("forward_{mode}.png")), outputs.folder.join(format!("forward_{mode}.svg")));
-        crate::plot::plot_forward_motion(&rows, &report.timeline, stepping_sole, &title, &png, &svg)
+        crate::app::plot::plot_forward_motion(&rows, &report.timeline, stepping_sole, &title, &png, &svg)
             .map_err(|e| ExperimentError::Plot(e.to_string()))?;
         files.push(png);
         files.push(svg);
         let title = format!("reach, mode {mode}: top view");
         let (png, svg) = (outputs.folder.join(format!("top_{mode}.png")), outputs.folder.join(format!("top_{mode}.svg")));
-        crate::plot::plot_top_view(&rows, report.ball, &title, &png, &svg).map_err(|e| ExperimentError::Plot(e.to_string()))?;
+        crate::app::plot::plot_top_view(&rows, report.ball, &title, &png, &svg).map_err(|e| ExperimentError::Plot(e.to_string()))?;
         files.push(png);
         files.push(svg);
     }

@@ -1,23 +1,11 @@
-//! Headless simulation of the robot with a controller in the loop, and the
-//! fall detector.
+//! The plant: a headless MuJoCo simulation of the robot with a controller
+//! in the loop, and the fall detector that judges it.
 
 use std::sync::Arc;
 
+use crate::controller::{Controller, ControllerError, Measurement};
 use crate::robot::Robot;
 use crate::sim::{Data, GeomId, SimError};
-
-/// What a controller may see each tick: what a real robot measures.
-#[derive(Clone, Copy, Debug)]
-pub struct Measurement<'a> {
-    /// Time, s.
-    pub time: f64,
-    /// Joint and base positions (nq): base position, base quaternion (w, x, y, z), joints.
-    pub qpos: &'a [f64],
-    /// Joint and base velocities (nv): base linear (world), base angular (local), joints.
-    pub qvel: &'a [f64],
-    /// Sensor outputs (force, torque and touch sensors of the soles, ...).
-    pub sensordata: &'a [f64],
-}
 
 /// Thresholds of the fall detector.
 #[derive(Clone, Debug)]
@@ -115,14 +103,24 @@ impl FallDetector {
 /// actuator torques (nu, N·m).
 pub trait Control {
     /// The error a tick may end with; the run stops and reports it.
-    type Error: std::fmt::Display;
+    type Error: std::error::Error + Send + Sync + 'static;
     fn control(&mut self, measurement: &Measurement, tau: &mut [f64]) -> Result<(), Self::Error>;
 }
 
-impl<E: std::fmt::Display, F: FnMut(&Measurement, &mut [f64]) -> Result<(), E>> Control for F {
+impl Control for Controller {
+    type Error = ControllerError;
+    fn control(&mut self, measurement: &Measurement, tau: &mut [f64]) -> Result<(), ControllerError> {
+        self.tick(measurement, tau).map(|_| ())
+    }
+}
+
+/// A closure as a controller.
+pub struct ControlFn<F>(pub F);
+
+impl<E: std::error::Error + Send + Sync + 'static, F: FnMut(&Measurement, &mut [f64]) -> Result<(), E>> Control for ControlFn<F> {
     type Error = E;
     fn control(&mut self, measurement: &Measurement, tau: &mut [f64]) -> Result<(), E> {
-        self(measurement, tau)
+        (self.0)(measurement, tau)
     }
 }
 
@@ -134,9 +132,24 @@ pub enum RunEnd {
     /// The robot fell; the run stopped there.
     Fell(Fall),
     /// The physics diverged or MuJoCo failed.
-    SimulationFailed(String),
+    SimulationFailed(Arc<SimError>),
     /// The controller returned an error.
-    ControllerFailed(String),
+    ControllerFailed(Arc<dyn std::error::Error + Send + Sync>),
+    /// The controller wrote a NaN or an infinity into the torque of
+    /// `actuator` at `time` (s).
+    NonFiniteTorque { time: f64, actuator: usize },
+}
+
+impl std::fmt::Display for RunEnd {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunEnd::Completed => write!(f, "completed"),
+            RunEnd::Fell(fall) => write!(f, "{fall}"),
+            RunEnd::SimulationFailed(e) => write!(f, "simulation failed: {e}"),
+            RunEnd::ControllerFailed(e) => write!(f, "controller failed: {e}"),
+            RunEnd::NonFiniteTorque { time, actuator } => write!(f, "non-finite torque on actuator {actuator} at t = {time:.4} s"),
+        }
+    }
 }
 
 /// Summary of a run.
@@ -164,6 +177,7 @@ pub struct Simulation {
     robot: Arc<Robot>,
     data: Data,
     fall: FallDetector,
+    tau: Vec<f64>,
 }
 
 impl Simulation {
@@ -172,7 +186,8 @@ impl Simulation {
         let mut data = Data::new(&robot.model)?;
         data.reset_to_keyframe(robot.nominal_key)?;
         data.forward()?;
-        Ok(Simulation { robot: Arc::clone(robot), data, fall: FallDetector::new(robot, FallSettings::default()) })
+        let tau = vec![0.0; robot.model.nu()];
+        Ok(Simulation { robot: Arc::clone(robot), data, fall: FallDetector::new(robot, FallSettings::default()), tau })
     }
 
     /// Replaces the fall detector's thresholds.
@@ -193,26 +208,26 @@ impl Simulation {
         &mut self.data
     }
 
+    /// The state a controller measures now.
+    pub fn measurement(&self) -> Measurement<'_> {
+        Measurement::of(&self.data)
+    }
+
     /// One tick: positions and sensors, the controller, then actuation and
     /// integration. Returns a fall seen at the start of the tick.
     pub fn tick<C: Control>(&mut self, controller: &mut C) -> Result<Option<Fall>, RunEnd> {
-        self.data.step1().map_err(|e| RunEnd::SimulationFailed(e.to_string()))?;
+        let simulation_failed = |e| RunEnd::SimulationFailed(Arc::new(e));
+        self.data.step1().map_err(simulation_failed)?;
         if let Some(fall) = self.fall.check(&self.data) {
             return Ok(Some(fall));
         }
-        let nu = self.robot.model.nu();
-        let mut tau = [0.0; 64];
-        let tau = if nu <= 64 { &mut tau[..nu] } else { return Err(RunEnd::ControllerFailed("more than 64 actuators".into())) };
-        {
-            let d = &self.data;
-            let measurement = Measurement { time: d.time(), qpos: d.qpos(), qvel: d.qvel(), sensordata: d.sensordata() };
-            controller.control(&measurement, tau).map_err(|e| RunEnd::ControllerFailed(e.to_string()))?;
+        let measurement = Measurement::of(&self.data);
+        controller.control(&measurement, &mut self.tau).map_err(|e| RunEnd::ControllerFailed(Arc::new(e)))?;
+        if let Some(actuator) = self.tau.iter().position(|t| !t.is_finite()) {
+            return Err(RunEnd::NonFiniteTorque { time: self.data.time(), actuator });
         }
-        if tau.iter().any(|t| !t.is_finite()) {
-            return Err(RunEnd::ControllerFailed(format!("non-finite torque at t = {:.4} s", self.data.time())));
-        }
-        self.data.ctrl_mut().copy_from_slice(tau);
-        self.data.step2().map_err(|e| RunEnd::SimulationFailed(e.to_string()))?;
+        self.data.ctrl_mut().copy_from_slice(&self.tau);
+        self.data.step2().map_err(simulation_failed)?;
         Ok(None)
     }
 

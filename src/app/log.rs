@@ -7,7 +7,7 @@ use nalgebra::{Vector2, Vector3};
 
 use crate::controller::TickOutcome;
 use crate::hqp::LevelStatus;
-use crate::scenario::TickView;
+use crate::app::scenario::TickView;
 use crate::stepping::StepPhase;
 
 /// One logged control tick.
@@ -76,7 +76,7 @@ impl LogRow {
             hand_error: (view.hand_position - view.ball).norm(),
             hand: view.hand_position,
             outcome: controller.outcome(),
-            level_status: controller.hqp().map(|h| h.reports().iter().map(|r| r.status).collect()).unwrap_or_default(),
+            level_status: controller.hqp().reports().iter().map(|r| r.status).collect(),
             tick_time: timings.total.as_secs_f64(),
             solve_time: timings.solve.as_secs_f64(),
         }

@@ -1,7 +1,4 @@
-//! The hard level: the free-flyer rows of the dynamics (1), the contact
-//! condition (2) per sole in contact, unilateral corner forces (3) inside a
-//! linearised friction pyramid, torque limits, and joint position and
-//! velocity limits as acceleration bounds.
+//! The hard level's rows and the recovery of τ.
 //!
 //! Decision variable x = (v̇, f): nv accelerations, then for each sole its 4
 //! corner forces (3-D, world frame, applied by the ground on the robot), so
@@ -56,27 +53,32 @@ impl Default for HardSettings {
     }
 }
 
+/// A [`HardSettings`] value out of its range.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{name} must be {requirement}, got {value}")]
+pub struct HardSettingsError {
+    pub name: &'static str,
+    pub value: f64,
+    pub requirement: &'static str,
+}
+
 impl HardSettings {
-    pub fn validate(&self) -> Result<(), String> {
-        if !(self.friction_coefficient > 0.0 && self.friction_coefficient.is_finite()) {
-            return Err(format!("friction_coefficient must be positive, got {}", self.friction_coefficient));
+    /// Checks every field; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), HardSettingsError> {
+        let positive = |v: f64| v > 0.0 && v.is_finite();
+        let non_negative = |v: f64| v >= 0.0 && v.is_finite();
+        let fields: [(&'static str, f64, fn(f64) -> bool, &'static str); 6] = [
+            ("friction_coefficient", self.friction_coefficient, positive, "positive"),
+            ("contact_damping", self.contact_damping, non_negative, "≥ 0 (1/s)"),
+            ("joint_limit_horizon", self.joint_limit_horizon, positive, "positive (s)"),
+            ("joint_speed_horizon", self.joint_speed_horizon, positive, "positive (s)"),
+            ("max_hard_slack", self.max_hard_slack, non_negative, "≥ 0"),
+            ("min_corner_force", self.min_corner_force, non_negative, "≥ 0 (N)"),
+        ];
+        match fields.into_iter().find(|(_, value, ok, _)| !ok(*value)) {
+            Some((name, value, _, requirement)) => Err(HardSettingsError { name, value, requirement }),
+            None => Ok(()),
         }
-        if !(self.contact_damping >= 0.0 && self.contact_damping.is_finite()) {
-            return Err(format!("contact_damping must be ≥ 0 (1/s), got {}", self.contact_damping));
-        }
-        if !(self.joint_limit_horizon > 0.0 && self.joint_limit_horizon.is_finite()) {
-            return Err(format!("joint_limit_horizon must be positive (s), got {}", self.joint_limit_horizon));
-        }
-        if !(self.joint_speed_horizon > 0.0 && self.joint_speed_horizon.is_finite()) {
-            return Err(format!("joint_speed_horizon must be positive (s), got {}", self.joint_speed_horizon));
-        }
-        if !(self.max_hard_slack >= 0.0 && self.max_hard_slack.is_finite()) {
-            return Err(format!("max_hard_slack must be ≥ 0, got {}", self.max_hard_slack));
-        }
-        if !(self.min_corner_force >= 0.0 && self.min_corner_force.is_finite()) {
-            return Err(format!("min_corner_force must be ≥ 0 (N), got {}", self.min_corner_force));
-        }
-        Ok(())
     }
 }
 
@@ -217,10 +219,9 @@ impl HardConstraints {
 
         // Joint limits as acceleration bounds over the horizon h: position
         // (q + q̇h + ½q̈h² within limits) and speed (q̇ + q̈h within limits).
-        // Speed over one control period instead lets a joint take the whole
-        // remaining speed in 1 ms and then demands the opposite; those
-        // bounds left the hard level infeasible for a tick or two after
-        // touchdowns.
+        // The speed horizon spans several periods: over one, a joint may take
+        // its whole remaining speed in one tick and must then brake at once,
+        // which an impact can make infeasible.
         let h = self.settings.joint_limit_horizon;
         let speed_horizon = self.settings.joint_speed_horizon.max(period);
         for joint in &robot.joints {

@@ -1,0 +1,10 @@
+//! The app on top of the controller: the paper's reaching experiment as a
+//! scenario, its CSV log, plots, video and printed summary. Behind the
+//! `app` cargo feature.
+
+pub mod experiment;
+pub mod log;
+pub mod plot;
+pub mod scenario;
+pub mod summary;
+pub mod video;
