@@ -84,3 +84,24 @@ fn a_nan_in_the_state_gives_a_status_and_a_finite_fallback() {
     let short = Measurement { time: 0.002, qpos: &qpos[..10], qvel: &qvel, sensordata: &sensors };
     assert!(controller.tick(&short, &mut tau).is_err());
 }
+
+#[test]
+fn the_standing_stack_in_code_is_the_shipped_file() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/stacks/standing.toml");
+    let file = ControllerSettings::from_file(path).unwrap();
+    let code = stepstack::stacks::standing();
+    assert_eq!(code.levels, file.levels);
+    assert_eq!(code.hard, file.hard);
+    assert_eq!(code.stepping, file.stepping);
+}
+
+#[test]
+fn settings_written_in_code_name_the_level_and_task_of_a_bad_value() {
+    use stepstack::tasks::{HandTaskSettings, TaskSettings};
+    use stepstack::LevelSettings;
+    let robot = common::hrp2();
+    let mut settings = stepstack::stacks::standing();
+    settings.levels.insert(1, LevelSettings::of(TaskSettings::Hand(HandTaskSettings::toward("third", 10.0, None))));
+    let message = settings.validate(&robot).unwrap_err().to_string();
+    assert!(message.contains("task level 1, task 0") && message.contains("third") && message.contains("right"), "{message}");
+}

@@ -67,7 +67,8 @@ impl HardSettings {
     pub fn validate(&self) -> Result<(), HardSettingsError> {
         let positive = |v: f64| v > 0.0 && v.is_finite();
         let non_negative = |v: f64| v >= 0.0 && v.is_finite();
-        let fields: [(&'static str, f64, fn(f64) -> bool, &'static str); 6] = [
+        type Check = (&'static str, f64, fn(f64) -> bool, &'static str);
+        let fields: [Check; 6] = [
             ("friction_coefficient", self.friction_coefficient, positive, "positive"),
             ("contact_damping", self.contact_damping, non_negative, "≥ 0 (1/s)"),
             ("joint_limit_horizon", self.joint_limit_horizon, positive, "positive (s)"),

@@ -43,13 +43,6 @@ pub const DEFAULT_SETTLE_SPEED: f64 = 0.05;
 /// Shortest settling after a touchdown, s.
 pub const DEFAULT_SETTLE_TIME: f64 = 0.3;
 
-/// What a task level did in the last tick.
-#[derive(Clone, Debug)]
-pub struct LevelSummary {
-    pub name: String,
-    pub error: f64,
-}
-
 /// Builds a [`Controller`] with tasks of the user's own beside those of the
 /// settings, and a control period other than the model's timestep.
 pub struct ControllerBuilder {
@@ -443,7 +436,7 @@ fn check_sizes(robot: &Robot, measurement: &Measurement, torques: usize) -> Resu
 
 fn settings_problem(settings: &ControllerSettings, error: crate::stepping::SteppingError) -> ControllerError {
     let location = SettingsLocation { path: settings.source.as_ref().map(|s| s.path.clone()), task: None };
-    ControllerError::Settings(SettingsError::Invalid { location, problem: error.into() })
+    ControllerError::Settings(SettingsError::Invalid { location, problem: Box::new(error.into()) })
 }
 
 /// The extended polygon's reach: the settings', else the robot's step

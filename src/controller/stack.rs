@@ -26,7 +26,9 @@ impl TaskStack {
         robot: &Robot,
         model: &RobotData,
     ) -> Result<TaskStack, ControllerError> {
-        let mut built: Vec<Vec<(Box<dyn Task>, Option<usize>)>> = Vec::with_capacity(levels.len() + user_tasks.len());
+        // Each task with the hand it drives, if it is a hand task.
+        type Slot = (Box<dyn Task>, Option<usize>);
+        let mut built: Vec<Vec<Slot>> = Vec::with_capacity(levels.len() + user_tasks.len());
         for (l, level) in levels.iter().enumerate() {
             let mut tasks = Vec::with_capacity(level.tasks.len());
             for (t, settings) in level.tasks.iter().enumerate() {

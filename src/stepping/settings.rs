@@ -49,7 +49,7 @@ pub struct SteppingSettings {
     /// target, m (0.40).
     pub max_step_length: f64,
     /// How far outside the support polygon ξ must be to trigger a step, m
-    /// (0.0), measured with [`ConvexPolygon::signed_distance`].
+    /// (0.0), measured with [`crate::balance::ConvexPolygon::signed_distance`].
     pub exit_margin: f64,
     /// How far ahead the swing-foot choice predicts ξ with eq. (12), s
     /// (0.2, about the lift-off-to-touchdown time of a step). 0 compares
@@ -57,7 +57,7 @@ pub struct SteppingSettings {
     pub capture_horizon: f64,
     /// Most the swing sole's heading turns in one step, rad (0.5; 0 keeps
     /// every sole at the heading it has, the paper's steps). See
-    /// [`landing_turn`].
+    /// [`super::landing_turn`].
     pub max_step_turn: f64,
     /// Headings of ξ within this of the stance sole's forward axis do not
     /// turn the step, rad (0.35, 20°), so a walk straight ahead stays

@@ -21,7 +21,7 @@ pub enum SettingsError {
     Parse { path: PathBuf, line: Option<usize>, message: String },
     /// A value is out of range or names something the robot does not have.
     #[error("{location}{problem}")]
-    Invalid { location: SettingsLocation, problem: SettingsProblem },
+    Invalid { location: SettingsLocation, problem: Box<SettingsProblem> },
 }
 
 /// Where a refused value is.

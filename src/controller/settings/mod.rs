@@ -105,7 +105,7 @@ impl ControllerSettings {
             line: self.source.as_ref().and_then(|s| s.task_lines.get(level)?.get(task).copied()),
         });
         let location = SettingsLocation { path: self.source.as_ref().map(|s| s.path.clone()), task };
-        SettingsError::Invalid { location, problem: problem.into() }
+        SettingsError::Invalid { location, problem: Box::new(problem.into()) }
     }
 
     /// Checks every value, and every name against the robot.
