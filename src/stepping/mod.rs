@@ -432,11 +432,9 @@ impl SteppingMachine {
     /// from ξ(T) to the target the foot rules let that foot reach. From side
     /// by side this picks the paper's foot. After a step forward, with ξ at
     /// the front foot's toe, lifting that front foot would leave ξ far ahead
-    /// of the rear stance foot: ξ runs away faster than the step can follow
-    /// and the robot falls (as in the two-step falls traced with the bare
-    /// rule).
-    /// Lifting the rear foot keeps ξ over the stance toe; the rear foot then
-    /// steps past it, as in walking.
+    /// of the rear stance foot, and ξ runs away faster than the step can
+    /// follow. Lifting the rear foot keeps ξ over the stance toe; the rear
+    /// foot then steps past it, as in walking.
     fn choose_swing(&self, inputs: &StepInputs) -> usize {
         let closest = closest_sole(inputs);
         let pendulum = LinearInvertedPendulum { omega: inputs.omega };
@@ -497,11 +495,10 @@ pub const TURN_CONE: f64 = 1.05;
 /// positive), from `direction` (world, m: ξ relative to the feet's
 /// midpoint at lift-off) and the stance sole's heading `stance_yaw` (rad).
 ///
-/// The feet otherwise keep their heading, and a ball across the body can
-/// then only be faced with the chest's yaw: with the right hand reaching
-/// 0.6 m to the left, each step past the other foot twisted the body and
-/// most such reaches fell. Turning the landing sole toward where ξ goes
-/// lets the body turn over the steps. The turn is the angle between ξ's
+/// Feet that keep their heading can face a ball across the body only with
+/// the chest's yaw, and each step past the other foot twists the body
+/// further. Turning the landing sole toward where ξ goes lets the body turn
+/// over the steps. The turn is the angle between ξ's
 /// heading and the stance sole's, less `dead_band`, at most `max_turn`;
 /// zero when ξ is within `dead_band` of straight ahead, beyond
 /// [`TURN_CONE`], or at the midpoint.
