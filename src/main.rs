@@ -10,7 +10,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use nalgebra::Vector3;
 
 use stepstack::app::experiment::{run_reach_experiment, Film, Outputs};
-use stepstack::app::scenario::{Mode, ReachSettings, StackTuning};
+use stepstack::app::scenario::{Mode, ReachSettings, ScenarioError, StackTuning};
 use stepstack::plant::{RunEnd, Simulation};
 use stepstack::robot::Robot;
 use stepstack::{stacks, Controller, ControllerSettings};
@@ -160,8 +160,8 @@ fn progress_bar(total: f64, what: &str) -> ProgressBar {
     bar
 }
 
-fn load_robot(path: &Path) -> Result<Arc<Robot>, String> {
-    Robot::from_description_file(path).map(Arc::new).map_err(|e| e.to_string())
+fn load_robot(path: &Path) -> Result<Arc<Robot>, stepstack::RobotError> {
+    Robot::from_description_file(path).map(Arc::new)
 }
 
 fn main() -> ExitCode {
@@ -175,49 +175,43 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(cli: Cli) -> Result<ExitCode, String> {
+fn run(cli: Cli) -> Result<ExitCode, Box<dyn std::error::Error>> {
     match cli.command {
         Command::Reach { mode, hand, ball, duration, step_height, out, config, video, frames, fps, size, log_every, no_plots } => {
             // Everything is checked before anything is simulated or written.
             let robot = load_robot(&cli.robot)?;
             if robot.hand(&hand).is_none() {
-                let known: Vec<&str> = robot.hands.iter().map(|h| h.name.as_str()).collect();
-                return Err(format!("the robot has no hand {hand:?} (it has: {})", known.join(", ")));
+                let known = robot.hands.iter().map(|h| h.name.clone()).collect();
+                return Err(ScenarioError::UnknownHand { hand, known }.into());
             }
             if let Some(ball) = ball {
                 if ball.z < 0.0 {
-                    return Err(format!("the ball at z = {} m is inside the floor (z must be ≥ 0)", ball.z));
+                    return Err(ScenarioError::BallBelowFloor { z: ball.z }.into());
                 }
             }
-            let controller = match &config {
-                Some(path) => {
-                    let settings = ControllerSettings::from_file(path).map_err(|e| e.to_string())?;
-                    Some(settings)
-                }
-                None => None,
-            };
+            let controller = config.as_deref().map(ControllerSettings::from_file).transpose()?;
             let tuning = StackTuning { step_height, ..StackTuning::default() };
             let settings = ReachSettings { mode: mode.into(), hand, ball, duration, tuning, controller };
             // Validates the stack the run will use.
             let check_ball = ball.unwrap_or_else(|| Vector3::new(1.0, 0.0, 1.0));
-            settings.stack(&robot, check_ball).validate(&robot).map_err(|e| e.to_string())?;
+            settings.stack(&robot, check_ball).validate(&robot)?;
             let film = if video { Film::Video } else if frames { Film::Frames } else { Film::None };
             if film != Film::None {
-                stepstack::sim::render::offscreen_available().map_err(|e| e.to_string())?;
+                stepstack::sim::render::offscreen_available()?;
             }
             if film == Film::Video {
-                stepstack::app::video::ffmpeg_available().map_err(|e| e.to_string())?;
+                stepstack::app::video::ffmpeg_available()?;
             }
             let outputs = Outputs { folder: out, csv: true, plots: !no_plots, film, fps, width: size.0, height: size.1, log_every };
             let bar = progress_bar(duration, &format!("reach ({})", settings.mode.name()));
             let result = run_reach_experiment(&robot, &settings, &outputs, |t| bar.set_position((t * 1000.0).round() as u64));
             bar.finish_and_clear();
-            let experiment = result.map_err(|e| e.to_string())?;
+            let experiment = result?;
             print!("{}", stepstack::app::summary::reach_summary(&robot, &settings, &experiment));
             Ok(ExitCode::SUCCESS)
         }
         Command::Import { urdf, robot_file, out } => {
-            let files = stepstack::urdf::run_import_command(&urdf, &robot_file, &out).map_err(|e| e.to_string())?;
+            let files = stepstack::urdf::run_import_command(&urdf, &robot_file, &out)?;
             println!("stepstack import: wrote");
             for file in files {
                 println!("  {}", file.display());
@@ -227,11 +221,11 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
         Command::Stand { duration, config } => {
             let robot = load_robot(&cli.robot)?;
             let settings = match config {
-                Some(path) => ControllerSettings::from_file(path).map_err(|e| e.to_string())?,
+                Some(path) => ControllerSettings::from_file(path)?,
                 None => stacks::standing(),
             };
-            let mut simulation = Simulation::new(&robot).map_err(|e| e.to_string())?;
-            let mut controller = Controller::new(&robot, settings, &simulation.measurement()).map_err(|e| e.to_string())?;
+            let mut simulation = Simulation::new(&robot)?;
+            let mut controller = Controller::new(&robot, settings, &simulation.measurement())?;
             let start = controller_com(&mut simulation, &robot);
             let bar = progress_bar(duration, "stand");
             let report = simulation.run_observed(duration, &mut controller, |d| bar.set_position((d.time() * 1000.0).round() as u64));

@@ -55,7 +55,7 @@ pub enum ExperimentError {
     #[error("cannot write {path}: {source}")]
     Io { path: PathBuf, source: std::io::Error },
     #[error("plot failed: {0}")]
-    Plot(String),
+    Plot(#[from] crate::app::plot::PlotError),
 }
 
 /// What the experiment produced.
@@ -134,6 +134,71 @@ fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> ExperimentError + '_ 
     move |source| ExperimentError::Io { path: path.to_path_buf(), source }
 }
 
+impl Filming {
+    /// Starts filming when the outputs ask for it: the renderer, and the
+    /// video or the frames folder (added to `files`).
+    fn start(robot: &Robot, outputs: &Outputs, mode: &str, files: &mut Vec<PathBuf>) -> Result<Option<Filming>, ExperimentError> {
+        if outputs.film == Film::None {
+            return Ok(None);
+        }
+        let renderer = OffscreenRenderer::new(&robot.model, outputs.width, outputs.height)?;
+        let (video, frames_folder) = if outputs.film == Film::Video {
+            let path = outputs.folder.join(format!("reach_{mode}.mp4"));
+            files.push(path.clone());
+            (Some(VideoWriter::create(&path, outputs.width, outputs.height, outputs.fps)?), None)
+        } else {
+            let folder = outputs.folder.join(format!("frames_{mode}"));
+            std::fs::create_dir_all(&folder).map_err(io_error(&folder))?;
+            files.push(folder.clone());
+            (None, Some(folder))
+        };
+        Ok(Some(Filming {
+            renderer,
+            data: Data::new(&robot.model).map_err(RenderError::from)?,
+            rgb: Vec::new(),
+            video,
+            frames_folder,
+            next_frame_time: 0.0,
+            frame_period: 1.0 / f64::from(outputs.fps.max(1)),
+            frames: 0,
+            render_time: Duration::ZERO,
+            markers: Vec::with_capacity(64),
+            error: None,
+        }))
+    }
+
+    /// Closes the video; the number of frames and the mean time of one.
+    fn finish(self) -> Result<(u64, Option<Duration>), ExperimentError> {
+        if let Some(error) = self.error {
+            return Err(error);
+        }
+        let render_time = (self.frames > 0).then(|| self.render_time / self.frames as u32);
+        if let Some(video) = self.video {
+            video.finish()?;
+        }
+        Ok((self.frames, render_time))
+    }
+}
+
+/// The two plots (motion along x, top view), PNG and SVG, added to `files`.
+fn write_plots(rows: &[LogRow], report: &ReachReport, folder: &Path, mode: &str, files: &mut Vec<PathBuf>) -> Result<(), ExperimentError> {
+    let stepping_sole = report.timeline.lift_offs.first().and_then(|_| {
+        rows.iter().find_map(|r| match r.phase {
+            crate::stepping::StepPhase::Lifting { swing, .. } => Some(swing),
+            _ => None,
+        })
+    });
+    let title = format!("reach, mode {mode}: motion along x");
+    let (png, svg) = (folder.join(format!("forward_{mode}.png")), folder.join(format!("forward_{mode}.svg")));
+    crate::app::plot::plot_forward_motion(rows, &report.timeline, stepping_sole, &title, &png, &svg)?;
+    files.extend([png, svg]);
+    let title = format!("reach, mode {mode}: top view");
+    let (png, svg) = (folder.join(format!("top_{mode}.png")), folder.join(format!("top_{mode}.svg")));
+    crate::app::plot::plot_top_view(rows, report.ball, &title, &png, &svg)?;
+    files.extend([png, svg]);
+    Ok(())
+}
+
 /// Runs the reaching experiment and writes its outputs. `progress` is called
 /// with the simulated time every 10 ms of simulation.
 pub fn run_reach_experiment(
@@ -146,36 +211,7 @@ pub fn run_reach_experiment(
     std::fs::create_dir_all(&outputs.folder).map_err(io_error(&outputs.folder))?;
     let mode = settings.mode.name();
     let mut files = Vec::new();
-
-    let mut filming = match outputs.film {
-        Film::None => None,
-        film => {
-            let renderer = OffscreenRenderer::new(&robot.model, outputs.width, outputs.height)?;
-            let (video, frames_folder) = if film == Film::Video {
-                let path = outputs.folder.join(format!("reach_{mode}.mp4"));
-                files.push(path.clone());
-                (Some(VideoWriter::create(&path, outputs.width, outputs.height, outputs.fps)?), None)
-            } else {
-                let folder = outputs.folder.join(format!("frames_{mode}"));
-                std::fs::create_dir_all(&folder).map_err(io_error(&folder))?;
-                files.push(folder.clone());
-                (None, Some(folder))
-            };
-            Some(Filming {
-                renderer,
-                data: Data::new(&robot.model).map_err(RenderError::from)?,
-                rgb: Vec::new(),
-                video,
-                frames_folder,
-                next_frame_time: 0.0,
-                frame_period: 1.0 / f64::from(outputs.fps.max(1)),
-                frames: 0,
-                render_time: Duration::ZERO,
-                markers: Vec::with_capacity(64),
-                error: None,
-            })
-        }
-    };
+    let mut filming = Filming::start(robot, outputs, mode, &mut files)?;
 
     let mut rows = Vec::new();
     let mut tick_times = Vec::new();
@@ -198,40 +234,17 @@ pub fn run_reach_experiment(
         }
     })?;
 
-    let (mut frames, mut render_time) = (0, None);
-    if let Some(f) = filming {
-        if let Some(error) = f.error {
-            return Err(error);
-        }
-        frames = f.frames;
-        render_time = (f.frames > 0).then(|| f.render_time / f.frames as u32);
-        if let Some(video) = f.video {
-            video.finish()?;
-        }
-    }
+    let (frames, render_time) = match filming {
+        Some(f) => f.finish()?,
+        None => (0, None),
+    };
     if outputs.csv {
         let path = outputs.folder.join(format!("reach_{mode}.csv"));
         write_csv(&path, &rows, &level_names).map_err(io_error(&path))?;
         files.push(path);
     }
     if outputs.plots && !rows.is_empty() {
-        let stepping_sole = report.timeline.lift_offs.first().and_then(|_| {
-            rows.iter().find_map(|r| match r.phase {
-                crate::stepping::StepPhase::Lifting { swing, .. } => Some(swing),
-                _ => None,
-            })
-        });
-        let title = format!("reach, mode {mode}: motion along x");
-        let (png, svg) = (outputs.folder.join(format!("forward_{mode}.png")), outputs.folder.join(format!("forward_{mode}.svg")));
-        crate::app::plot::plot_forward_motion(&rows, &report.timeline, stepping_sole, &title, &png, &svg)
-            .map_err(|e| ExperimentError::Plot(e.to_string()))?;
-        files.push(png);
-        files.push(svg);
-        let title = format!("reach, mode {mode}: top view");
-        let (png, svg) = (outputs.folder.join(format!("top_{mode}.png")), outputs.folder.join(format!("top_{mode}.svg")));
-        crate::app::plot::plot_top_view(&rows, report.ball, &title, &png, &svg).map_err(|e| ExperimentError::Plot(e.to_string()))?;
-        files.push(png);
-        files.push(svg);
+        write_plots(&rows, &report, &outputs.folder, mode, &mut files)?;
     }
     tick_times.sort();
     let median_tick = tick_times.get(tick_times.len() / 2).copied().unwrap_or_default();

@@ -141,91 +141,111 @@ impl HardConstraints {
         }
     }
 
-    /// Overwrites the hard level for the given contact set.
+    /// Overwrites the hard level for the given contact set. Equality rows:
+    /// 6 free-flyer rows, then per sole 6 contact rows and 12 zero-force
+    /// rows; inequality rows: 5 per corner, then one torque row and one
+    /// joint-limit row per actuated joint.
     pub fn fill(&self, robot: &Robot, model: &RobotData, qpos: &[f64], period: f64, in_contact: [bool; 2], level: &mut Level) {
-        let nv = self.nv;
-        let m = &model.mass_matrix;
-        let b = &model.bias;
         level.clear();
+        self.fill_free_flyer(model, level);
+        let mut inequality = 0;
+        for (s, &sole_in_contact) in in_contact.iter().enumerate() {
+            self.fill_sole(model, s, sole_in_contact, level, inequality);
+            inequality += CORNERS * ROWS_PER_CORNER;
+        }
+        self.fill_torque_limits(robot, model, level, inequality);
+        self.fill_joint_limits(robot, model, qpos, period, level, inequality + robot.joints.len());
+    }
 
-        // Free-flyer rows of (1): M_u v̇ − Σ J_k,uᵀ f_k = −b_u.
+    /// Free-flyer rows of (1): M_u v̇ − Σ J_k,uᵀ f_k = −b_u.
+    fn fill_free_flyer(&self, model: &RobotData, level: &mut Level) {
         for r in 0..6 {
-            for c in 0..nv {
-                level.equality_matrix[(r, c)] = m[(r, c)];
+            for c in 0..self.nv {
+                level.equality_matrix[(r, c)] = model.mass_matrix[(r, c)];
             }
             for k in 0..SOLES * CORNERS {
                 for axis in 0..3 {
                     level.equality_matrix[(r, self.force_column(k, axis))] = -self.corner_jacobians[k][(axis, r)];
                 }
             }
-            level.equality_target[r] = -b[r];
+            level.equality_target[r] = -model.bias[r];
         }
+    }
 
-        let mut row = 6;
-        let mut inequality = 0;
+    /// Sole `s`'s rows: in contact, the contact condition (2) and each
+    /// corner's unilateral force in the friction pyramid; in the air, zero
+    /// corner forces. Its inequality rows start at `inequality`.
+    fn fill_sole(&self, model: &RobotData, s: usize, in_contact: bool, level: &mut Level, inequality: usize) {
+        let nv = self.nv;
+        let mut row = 6 + s * (6 + 3 * CORNERS);
         // The pyramid is inscribed in the friction cone (|f_x|, |f_y| ≤ μ f_n/√2),
         // so no corner force ever asks for more than μ f_n of friction.
         let mu = self.settings.friction_coefficient / std::f64::consts::SQRT_2;
-        for (s, &sole_in_contact) in in_contact.iter().enumerate() {
-            let frame = &model.frames[model.sole_frame(s)];
-            if sole_in_contact {
-                // Contact condition (2) with drift damping: J v̇ = −J̇v − k J v.
-                for r in 0..6 {
-                    for c in 0..nv {
-                        level.equality_matrix[(row + r, c)] = frame.jacobian[(r, c)];
-                    }
-                    level.equality_target[row + r] = -frame.jdot_v[r] - self.settings.contact_damping * frame.velocity[r];
+        let frame = &model.frames[model.sole_frame(s)];
+        if in_contact {
+            // Contact condition (2) with drift damping: J v̇ = −J̇v − k J v.
+            for r in 0..6 {
+                for c in 0..nv {
+                    level.equality_matrix[(row + r, c)] = frame.jacobian[(r, c)];
                 }
-            }
-            row += 6;
-            for c in 0..CORNERS {
-                let k = s * CORNERS + c;
-                if sole_in_contact {
-                    // Unilateral normal force (3) and the friction pyramid |f_t| ≤ μ f_n.
-                    let (fx, fy, fz) = (self.force_column(k, 0), self.force_column(k, 1), self.force_column(k, 2));
-                    level.inequality_matrix[(inequality, fz)] = 1.0;
-                    level.inequality_lower[inequality] = self.settings.min_corner_force;
-                    for (offset, (tangent, sign)) in [(fx, 1.0), (fx, -1.0), (fy, 1.0), (fy, -1.0)].into_iter().enumerate() {
-                        let r = inequality + 1 + offset;
-                        level.inequality_matrix[(r, tangent)] = sign;
-                        level.inequality_matrix[(r, fz)] = -mu;
-                        level.inequality_upper[r] = 0.0;
-                    }
-                } else {
-                    // A sole in the air carries no force.
-                    for axis in 0..3 {
-                        level.equality_matrix[(row + axis, self.force_column(k, axis))] = 1.0;
-                    }
-                }
-                row += 3;
-                inequality += ROWS_PER_CORNER;
+                level.equality_target[row + r] = -frame.jdot_v[r] - self.settings.contact_damping * frame.velocity[r];
             }
         }
+        row += 6;
+        for c in 0..CORNERS {
+            let k = s * CORNERS + c;
+            let first = inequality + c * ROWS_PER_CORNER;
+            if in_contact {
+                // Unilateral normal force (3) and the friction pyramid |f_t| ≤ μ f_n.
+                let (fx, fy, fz) = (self.force_column(k, 0), self.force_column(k, 1), self.force_column(k, 2));
+                level.inequality_matrix[(first, fz)] = 1.0;
+                level.inequality_lower[first] = self.settings.min_corner_force;
+                for (offset, (tangent, sign)) in [(fx, 1.0), (fx, -1.0), (fy, 1.0), (fy, -1.0)].into_iter().enumerate() {
+                    let r = first + 1 + offset;
+                    level.inequality_matrix[(r, tangent)] = sign;
+                    level.inequality_matrix[(r, fz)] = -mu;
+                    level.inequality_upper[r] = 0.0;
+                }
+            } else {
+                // A sole in the air carries no force.
+                for axis in 0..3 {
+                    level.equality_matrix[(row + axis, self.force_column(k, axis))] = 1.0;
+                }
+            }
+            row += 3;
+        }
+    }
 
-        // Torque limits: τ = M_a v̇ + b_a − Σ J_k,aᵀ f_k within ±τ_max.
-        for joint in &robot.joints {
+    /// Torque limits: τ = M_a v̇ + b_a − Σ J_k,aᵀ f_k within ±τ_max, one row
+    /// per actuated joint from row `first`.
+    fn fill_torque_limits(&self, robot: &Robot, model: &RobotData, level: &mut Level, first: usize) {
+        let (m, b) = (&model.mass_matrix, &model.bias);
+        for (row, joint) in (first..).zip(&robot.joints) {
             let d = joint.dof_index;
-            for c in 0..nv {
-                level.inequality_matrix[(inequality, c)] = m[(d, c)];
+            for c in 0..self.nv {
+                level.inequality_matrix[(row, c)] = m[(d, c)];
             }
             for k in 0..SOLES * CORNERS {
                 for axis in 0..3 {
-                    level.inequality_matrix[(inequality, self.force_column(k, axis))] = -self.corner_jacobians[k][(axis, d)];
+                    level.inequality_matrix[(row, self.force_column(k, axis))] = -self.corner_jacobians[k][(axis, d)];
                 }
             }
-            level.inequality_lower[inequality] = -joint.torque_limit - b[d];
-            level.inequality_upper[inequality] = joint.torque_limit - b[d];
-            inequality += 1;
+            level.inequality_lower[row] = -joint.torque_limit - b[d];
+            level.inequality_upper[row] = joint.torque_limit - b[d];
         }
+    }
 
-        // Joint limits as acceleration bounds over the horizon h: position
-        // (q + q̇h + ½q̈h² within limits) and speed (q̇ + q̈h within limits).
-        // The speed horizon spans several periods: over one, a joint may take
-        // its whole remaining speed in one tick and must then brake at once,
-        // which an impact can make infeasible.
+    /// Joint limits as acceleration bounds over the horizon h: position
+    /// (q + q̇h + ½q̈h² within limits) and speed (q̇ + q̈h within limits), one
+    /// row per actuated joint from row `first`.
+    ///
+    /// The speed horizon spans several periods: over one, a joint may take
+    /// its whole remaining speed in one tick and must then brake at once,
+    /// which an impact can make infeasible.
+    fn fill_joint_limits(&self, robot: &Robot, model: &RobotData, qpos: &[f64], period: f64, level: &mut Level, first: usize) {
         let h = self.settings.joint_limit_horizon;
         let speed_horizon = self.settings.joint_speed_horizon.max(period);
-        for joint in &robot.joints {
+        for (row, joint) in (first..).zip(&robot.joints) {
             let (q, v) = (qpos[joint.qpos_index], model.velocity[joint.dof_index]);
             let (lo, hi) = joint.position_limits;
             let mut lower = 2.0 * (lo - q - v * h) / (h * h);
@@ -240,10 +260,9 @@ impl HardConstraints {
                 lower = middle;
                 upper = middle;
             }
-            level.inequality_matrix[(inequality, joint.dof_index)] = 1.0;
-            level.inequality_lower[inequality] = if lower.is_finite() { lower } else { f64::NEG_INFINITY };
-            level.inequality_upper[inequality] = if upper.is_finite() { upper } else { f64::INFINITY };
-            inequality += 1;
+            level.inequality_matrix[(row, joint.dof_index)] = 1.0;
+            level.inequality_lower[row] = if lower.is_finite() { lower } else { f64::NEG_INFINITY };
+            level.inequality_upper[row] = if upper.is_finite() { upper } else { f64::INFINITY };
         }
     }
 
