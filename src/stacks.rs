@@ -155,6 +155,48 @@ pub fn reach(robot: &Robot, mode: Mode, hand: &str, ball: Vector3<f64>, tuning: 
     settings
 }
 
+/// What the hands do in a [`balance`] stack.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Hands {
+    /// Each hand's task is idle (no rows) until it is given a target
+    /// ([`crate::Controller::set_hand_target`]); the posture task holds the arms.
+    Idle,
+    /// Each hand held where it starts.
+    Held,
+}
+
+/// A stack that keeps the robot up and lets the hands be driven: the
+/// capture point in the extended polygon with stepping (`stepping`), or in
+/// the support polygon without; the swing foot; the trunk upright with the
+/// CoM height; one task per hand of the robot; the CoM brought to rest; the
+/// posture. The same levels as [`reach`] in modes `cp-step` and `cp`.
+pub fn balance(robot: &Robot, stepping: bool, hands: Hands, tuning: &StackTuning) -> ControllerSettings {
+    let mut levels = Vec::new();
+    if stepping {
+        levels.push(LevelSettings::of(TaskSettings::CapturePoint { polygon: PolygonChoice::Extended, approach_gain: None }));
+        levels.push(LevelSettings::of(TaskSettings::SwingFoot { kp: tuning.swing_kp, kv: None, max_error: Some(tuning.swing_max_error) }));
+    } else {
+        levels.push(LevelSettings::of(TaskSettings::CapturePoint { polygon: PolygonChoice::Support, approach_gain: None }));
+    }
+    levels.push(upright(tuning));
+    let hand_task = |name: &str| {
+        let mut task = HandTaskSettings::toward(name, tuning.hand_kp, None);
+        task.max_error = Some(tuning.hand_max_error);
+        task.idle = hands == Hands::Idle;
+        TaskSettings::Hand(task)
+    };
+    if !robot.hands.is_empty() {
+        levels.push(LevelSettings { tasks: robot.hands.iter().map(|h| hand_task(&h.name)).collect() });
+    }
+    if tuning.com_damping > 0.0 {
+        levels.push(LevelSettings::of(TaskSettings::ComDamping { kv: tuning.com_damping, axes: None }));
+    }
+    levels.push(LevelSettings::of(TaskSettings::Posture { kp: tuning.posture_kp, kv: None, joints: None }));
+    let mut settings = ControllerSettings::with_levels(levels);
+    settings.stepping = stepping.then(|| SteppingSettings { step_height: tuning.step_height, ..SteppingSettings::for_robot(&robot.description.stepping) });
+    settings
+}
+
 /// The chest kept upright (roll and pitch) with the CoM at its height.
 ///
 /// Above the hand, so that reaching far comes from the legs and a step, as

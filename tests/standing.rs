@@ -107,3 +107,51 @@ fn a_user_task_from_plain_rows_takes_its_priority() {
     assert!((angle - 0.3).abs() < 1e-3, "head yaw at {angle} rad, the user task asks 0.3 rad (±1 mrad)");
     assert_eq!(controller.level_names()[3], "head-yaw");
 }
+
+/// A head-yaw PD on plain rows (a user task), as in the test above.
+fn head_yaw_task(robot: &stepstack::Robot) -> stepstack::tasks::UserTask {
+    let head = robot.joints.iter().find(|j| j.name == "HEAD_JOINT0").unwrap().clone();
+    let (q_index, dof) = (head.qpos_index, head.dof_index);
+    stepstack::tasks::UserTask::dynamic(
+        "head-yaw",
+        robot.model.nv(),
+        1,
+        0,
+        Box::new(move |context, a, b, _, _, _| {
+            a.fill(0.0);
+            a[(0, dof)] = 1.0;
+            b[0] = -100.0 * (context.qpos[q_index] - 0.3) - 20.0 * context.model.velocity[dof];
+        }),
+    )
+}
+
+#[test]
+fn a_restart_after_a_reset_is_a_fresh_controller() {
+    // Run the balance stack with a user task and a hand target, reset the
+    // plant, restart: from then on the torques must be those of a
+    // controller built fresh at the reset state, to the bit.
+    use stepstack::stacks::{balance, Hands, StackTuning};
+    let robot = common::hrp2();
+    let settings = balance(&robot, true, Hands::Idle, &StackTuning::default());
+    let mut simulation = Simulation::new(&robot).unwrap();
+    let mut controller =
+        Controller::builder(&robot, settings.clone()).task(3, Box::new(head_yaw_task(&robot))).build(&simulation.measurement()).unwrap();
+    controller.set_hand_target("right", Some(Vector3::new(0.5, -0.3, 1.0))).unwrap();
+    for _ in 0..500 {
+        assert!(simulation.tick(&mut controller).unwrap().is_none());
+    }
+    let names = controller.level_names().to_vec();
+    let mut fresh_simulation = Simulation::new(&robot).unwrap();
+    let mut simulation = Simulation::new(&robot).unwrap();
+    controller.restart(&simulation.measurement()).unwrap();
+    let mut fresh =
+        Controller::builder(&robot, settings).task(3, Box::new(head_yaw_task(&robot))).build(&fresh_simulation.measurement()).unwrap();
+    assert_eq!(controller.level_names(), names.as_slice(), "the user task keeps its level");
+    assert_eq!(controller.level_names(), fresh.level_names());
+    for tick in 0..300 {
+        assert!(simulation.tick(&mut controller).unwrap().is_none());
+        assert!(fresh_simulation.tick(&mut fresh).unwrap().is_none());
+        assert_eq!(simulation.data().ctrl(), fresh_simulation.data().ctrl(), "tick {tick} after the restart");
+    }
+    assert_eq!(controller.fallback_count(), 0);
+}

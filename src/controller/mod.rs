@@ -118,7 +118,8 @@ impl Controller {
         model.update(initial.qpos, initial.qvel).map_err(ControllerError::InitialState)?;
         let mut hard = HardConstraints::new(&robot, settings.hard.clone());
         hard.update_corners(&robot, &model);
-        let stack = TaskStack::build(&settings.levels, user_tasks, &robot, &model)?;
+        let mut stack = TaskStack::build(&settings.levels, &robot, &model)?;
+        stack.insert_user_tasks(user_tasks);
         let hqp = stack.solver(&robot, settings.hqp.clone())?;
         let stepping = settings.stepping.map(SteppingMachine::new).transpose().map_err(|e| settings_problem(&settings, e))?;
         let regions = SupportRegions::new(step_reach(&robot, &settings), settings.support_margin, settle_rule(&settings), &hard.corner_positions)
@@ -144,6 +145,28 @@ impl Controller {
             robot,
             settings,
         })
+    }
+
+    /// Starts again from `initial` as if just built (after a reset of the
+    /// simulation): the tasks take their references from there, the
+    /// stepping machine is in double support, hand targets given since are
+    /// dropped and the fallback count restarts. User tasks are kept.
+    ///
+    /// # Errors
+    /// As [`Controller::new`]; the controller is then left as it was.
+    pub fn restart(&mut self, initial: &Measurement) -> Result<(), ControllerError> {
+        let builder = ControllerBuilder { robot: Arc::clone(&self.robot), settings: self.settings.clone(), user_tasks: Vec::new(), period: Some(self.period) };
+        let mut fresh = Controller::build(builder, initial)?;
+        fresh.stack.insert_user_tasks(self.stack.take_user_tasks());
+        match fresh.stack.solver(&fresh.robot, fresh.settings.hqp.clone()) {
+            Ok(hqp) => fresh.hqp = hqp,
+            Err(error) => {
+                self.stack.insert_user_tasks(fresh.stack.take_user_tasks());
+                return Err(error);
+            }
+        }
+        *self = fresh;
+        Ok(())
     }
 
     /// One control tick: writes the actuator torques (nu, N·m, actuator order)

@@ -14,45 +14,67 @@ pub(super) struct TaskStack {
     names: Vec<String>,
     /// (hand index, level, task) of every hand task.
     hands: Vec<(usize, usize, usize)>,
+    /// (priority asked for, level) of every user task, by level.
+    user: Vec<(usize, usize)>,
 }
 
 impl TaskStack {
-    /// Makes every task of `levels` at the state `model` holds, and inserts
-    /// each user task as a level of its own at its priority among the task
-    /// levels (0: just below the hard level; past the end: lowest).
-    pub(super) fn build(
-        levels: &[LevelSettings],
-        user_tasks: Vec<(usize, Box<dyn Task>)>,
-        robot: &Robot,
-        model: &RobotData,
-    ) -> Result<TaskStack, ControllerError> {
-        // Each task with the hand it drives, if it is a hand task.
-        type Slot = (Box<dyn Task>, Option<usize>);
-        let mut built: Vec<Vec<Slot>> = Vec::with_capacity(levels.len() + user_tasks.len());
+    /// Makes every task of `levels` at the state `model` holds.
+    pub(super) fn build(levels: &[LevelSettings], robot: &Robot, model: &RobotData) -> Result<TaskStack, ControllerError> {
+        let mut stack = TaskStack { levels: Vec::with_capacity(levels.len()), names: Vec::new(), hands: Vec::new(), user: Vec::new() };
         for (l, level) in levels.iter().enumerate() {
             let mut tasks = Vec::with_capacity(level.tasks.len());
             for (t, settings) in level.tasks.iter().enumerate() {
                 let task = build_task(settings, robot, model).map_err(|source| ControllerError::Task { level: l, task: t, source })?;
-                tasks.push((task.task, task.hand));
+                if let Some(hand) = task.hand {
+                    stack.hands.push((hand, l, t));
+                }
+                tasks.push(task.task);
             }
-            built.push(tasks);
+            stack.levels.push(tasks);
         }
-        for (priority, task) in user_tasks {
-            let at = priority.min(built.len());
-            built.insert(at, vec![(task, None)]);
-        }
-        let mut hands = Vec::new();
-        for (l, level) in built.iter().enumerate() {
-            for (t, (_, hand)) in level.iter().enumerate() {
-                if let Some(hand) = hand {
-                    hands.push((*hand, l, t));
+        stack.name_levels();
+        Ok(stack)
+    }
+
+    /// Inserts each user task as a level of its own at its priority among
+    /// the task levels (0: just below the hard level; past the end: lowest).
+    pub(super) fn insert_user_tasks(&mut self, tasks: Vec<(usize, Box<dyn Task>)>) {
+        for (priority, task) in tasks {
+            let at = priority.min(self.levels.len());
+            self.levels.insert(at, vec![task]);
+            for level in self.user.iter_mut().map(|(_, level)| level).chain(self.hands.iter_mut().map(|(_, level, _)| level)) {
+                if *level >= at {
+                    *level += 1;
                 }
             }
+            self.user.push((priority, at));
         }
-        let levels: Vec<Vec<Box<dyn Task>>> = built.into_iter().map(|level| level.into_iter().map(|(task, _)| task).collect()).collect();
-        let mut names = vec!["hard".to_string()];
-        names.extend(levels.iter().map(|tasks| tasks.iter().map(|t| t.name()).collect::<Vec<_>>().join("+")));
-        Ok(TaskStack { levels, names, hands })
+        self.user.sort_by_key(|&(_, level)| level);
+        self.name_levels();
+    }
+
+    /// Takes the user tasks out, each with the level it held, lowest level
+    /// first: inserting them again as they come rebuilds the same levels.
+    pub(super) fn take_user_tasks(&mut self) -> Vec<(usize, Box<dyn Task>)> {
+        let mut taken = Vec::with_capacity(self.user.len());
+        for (_, at) in std::mem::take(&mut self.user).into_iter().rev() {
+            let mut tasks = self.levels.remove(at);
+            for (_, level, _) in self.hands.iter_mut().filter(|(_, level, _)| *level > at) {
+                *level -= 1;
+            }
+            if let Some(task) = tasks.pop() {
+                taken.push((at, task));
+            }
+        }
+        taken.reverse();
+        self.name_levels();
+        taken
+    }
+
+    fn name_levels(&mut self) {
+        self.names = vec!["hard".to_string()];
+        self.names.extend(self.levels.iter().map(|tasks| tasks.iter().map(|t| t.name()).collect::<Vec<_>>().join("+")));
     }
 
     /// The HQP over x = (v̇, f): the hard level, then one level per task level.
