@@ -1,103 +1,21 @@
 //! The plant: a headless MuJoCo simulation of the robot with a controller
-//! in the loop, and the fall detector that judges it.
+//! in the loop, the fall detector that judges it, and the ways the plant
+//! may differ from the controller's model (another MJCF, measurement noise,
+//! latency).
+
+mod fall;
+mod measurement;
+mod variant;
 
 use std::sync::Arc;
 
+pub use fall::{Fall, FallCause, FallDetector, FallSettings};
+pub use measurement::{MeasurementChannel, MeasurementNoise, Random};
+pub use variant::{PlantError, PlantVariant};
+
 use crate::controller::{Controller, ControllerError, Measurement};
 use crate::robot::Robot;
-use crate::sim::{Data, GeomId, SimError};
-
-/// Thresholds of the fall detector.
-#[derive(Clone, Debug)]
-pub struct FallSettings {
-    /// The root body below this height is a fall, m.
-    pub min_root_height: f64,
-    /// The trunk's z axis tilted past this from vertical is a fall, rad.
-    pub max_trunk_tilt: f64,
-}
-
-impl Default for FallSettings {
-    fn default() -> Self {
-        FallSettings { min_root_height: 0.4, max_trunk_tilt: 45f64.to_radians() }
-    }
-}
-
-/// How the robot fell.
-#[derive(Clone, Debug, PartialEq)]
-pub enum FallCause {
-    /// A robot geom other than a sole touched the environment.
-    Contact { geom: String, other: String },
-    /// The root dropped below the threshold (height in m).
-    RootTooLow { height: f64 },
-    /// The trunk tilted past the threshold (angle in rad).
-    TrunkTilted { angle: f64 },
-}
-
-/// A detected fall.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Fall {
-    /// Time of detection, s.
-    pub time: f64,
-    pub cause: FallCause,
-}
-
-impl std::fmt::Display for Fall {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match &self.cause {
-            FallCause::Contact { geom, other } => write!(f, "fell at t = {:.3} s: {geom} touched {other}", self.time),
-            FallCause::RootTooLow { height } => write!(f, "fell at t = {:.3} s: root at {height:.3} m", self.time),
-            FallCause::TrunkTilted { angle } => {
-                write!(f, "fell at t = {:.3} s: trunk tilted {:.1}°", self.time, angle.to_degrees())
-            }
-        }
-    }
-}
-
-/// Watches the plant for a fall. Reads the contact list, which a controller must not.
-pub struct FallDetector {
-    robot: Arc<Robot>,
-    settings: FallSettings,
-    sole_geoms: [GeomId; 2],
-}
-
-impl FallDetector {
-    pub fn new(robot: &Arc<Robot>, settings: FallSettings) -> FallDetector {
-        FallDetector { robot: Arc::clone(robot), settings, sole_geoms: [robot.soles[0].geom, robot.soles[1].geom] }
-    }
-
-    /// Checks the plant's data after its positions and contacts were computed.
-    pub fn check(&self, data: &Data) -> Option<Fall> {
-        let time = data.time();
-        let model = &self.robot.model;
-        for i in 0..data.contact_count() {
-            let Some(c) = data.contact(i) else { break };
-            let (own1, own2) = (self.robot.owns_geom(c.geom1), self.robot.owns_geom(c.geom2));
-            if own1 == own2 {
-                continue;
-            }
-            let (mine, other) = if own1 { (c.geom1, c.geom2) } else { (c.geom2, c.geom1) };
-            if self.sole_geoms.contains(&mine) {
-                continue;
-            }
-            let name = |g: GeomId| {
-                let n = model.geom_name(g);
-                if n.is_empty() { format!("geom {} of body {}", g.index(), model.body_name(model.geom_body(g))) } else { n }
-            };
-            return Some(Fall { time, cause: FallCause::Contact { geom: name(mine), other: name(other) } });
-        }
-        let root = data.body_position(self.robot.root);
-        if root[2] < self.settings.min_root_height {
-            return Some(Fall { time, cause: FallCause::RootTooLow { height: root[2] } });
-        }
-        let trunk = data.body_rotation(self.robot.trunk);
-        // The trunk's z axis in the world is the third column of world_from_trunk.
-        let angle = trunk[8].clamp(-1.0, 1.0).acos();
-        if angle > self.settings.max_trunk_tilt {
-            return Some(Fall { time, cause: FallCause::TrunkTilted { angle } });
-        }
-        None
-    }
-}
+use crate::sim::{Data, SimError};
 
 /// A controller in the simulation loop: given the measurement, write the
 /// actuator torques (nu, N·m).
@@ -178,6 +96,8 @@ pub struct Simulation {
     data: Data,
     fall: FallDetector,
     tau: Vec<f64>,
+    /// Noise and latency between the plant and the controller, if any.
+    channel: Option<MeasurementChannel>,
 }
 
 impl Simulation {
@@ -187,7 +107,20 @@ impl Simulation {
         data.reset_to_keyframe(robot.nominal_key)?;
         data.forward()?;
         let tau = vec![0.0; robot.model.nu()];
-        Ok(Simulation { robot: Arc::clone(robot), data, fall: FallDetector::new(robot, FallSettings::default()), tau })
+        Ok(Simulation { robot: Arc::clone(robot), data, fall: FallDetector::new(robot, FallSettings::default()), tau, channel: None })
+    }
+
+    /// A simulation of `variant`'s plant for a controller of `robot`: the
+    /// variant's MJCF (or `robot`'s own), its noise and latency between the
+    /// plant and [`Simulation::tick`]'s controller.
+    pub fn with_variant(robot: &Arc<Robot>, variant: &PlantVariant) -> Result<Simulation, PlantError> {
+        let plant = variant.plant_robot(robot)?;
+        let mut simulation = Simulation::new(&plant)?;
+        if !variant.noise.is_zero() || variant.delay_ticks > 0 {
+            let channel = MeasurementChannel::new(&plant, &simulation.data, variant.noise, variant.delay_ticks, variant.seed);
+            simulation.channel = Some(channel);
+        }
+        Ok(simulation)
     }
 
     /// Replaces the fall detector's thresholds.
@@ -195,6 +128,8 @@ impl Simulation {
         self.fall = FallDetector::new(&self.robot, settings);
     }
 
+    /// The robot the plant simulates (its model may differ from the
+    /// controller's, see [`Simulation::with_variant`]).
     pub fn robot(&self) -> &Arc<Robot> {
         &self.robot
     }
@@ -208,7 +143,8 @@ impl Simulation {
         &mut self.data
     }
 
-    /// The state a controller measures now.
+    /// The plant's exact state now, as a controller would measure it
+    /// (for building a controller at the start).
     pub fn measurement(&self) -> Measurement<'_> {
         Measurement::of(&self.data)
     }
@@ -221,7 +157,13 @@ impl Simulation {
         if let Some(fall) = self.fall.check(&self.data) {
             return Ok(Some(fall));
         }
-        let measurement = Measurement::of(&self.data);
+        let measurement = match self.channel.as_mut() {
+            Some(channel) => {
+                channel.record(&self.data);
+                channel.measurement()
+            }
+            None => Measurement::of(&self.data),
+        };
         controller.control(&measurement, &mut self.tau).map_err(|e| RunEnd::ControllerFailed(Arc::new(e)))?;
         if let Some(actuator) = self.tau.iter().position(|t| !t.is_finite()) {
             return Err(RunEnd::NonFiniteTorque { time: self.data.time(), actuator });
