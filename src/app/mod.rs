@@ -2,9 +2,12 @@
 //! scenario, its CSV log, plots, video and printed summary. Behind the
 //! `app` cargo feature.
 
+pub mod batch;
 pub mod experiment;
 pub mod log;
 pub mod plot;
+pub mod push;
+pub mod push_map;
 pub mod scenario;
 pub mod summary;
 pub mod video;
