@@ -91,6 +91,8 @@ impl Script {
             support_polygon: &poly,
             sole_polygons: [&feet[0], &feet[1]],
             omega: OMEGA,
+            com: Vector2::zeros(),
+            com_velocity: Vector2::zeros(),
         });
         self.in_contact = cmd.in_contact;
         cmd
@@ -375,6 +377,8 @@ fn clamp_follows_stance_yaw() {
             support_polygon: poly,
             sole_polygons: [&feet[0], &feet[1]],
             omega: OMEGA,
+            com: Vector2::zeros(),
+            com_velocity: Vector2::zeros(),
         };
         m.update(&inputs);
         inputs.time = 0.3;
@@ -532,13 +536,15 @@ fn a_capture_point_leaving_sideways_past_the_far_foot_lifts_the_foot_that_can_re
     let feet = footprints(&soles);
     let inputs = StepInputs {
         time: 0.0,
-        capture_point: nalgebra::Vector2::new(0.30, -0.20),
+        capture_point: Vector2::new(0.30, -0.20),
         sole_positions: soles,
         sole_yaw: [0.0, 0.0],
         sole_normal_forces: [300.0, 300.0],
         support_polygon: &support,
         sole_polygons: [&feet[0], &feet[1]],
         omega: OMEGA,
+        com: Vector2::zeros(),
+        com_velocity: Vector2::zeros(),
     };
     let command = machine.update(&inputs);
     assert_eq!(command.in_contact, [false, true], "the right sole (0) must lift");
@@ -564,6 +570,8 @@ fn every_vertex_of_the_landing_region_is_a_target_the_machine_accepts() {
             support_polygon: &support,
             sole_polygons: [&feet[0], &feet[1]],
             omega: OMEGA,
+            com: Vector2::zeros(),
+            com_velocity: Vector2::zeros(),
         };
         assert_eq!(machine.update(&inputs).in_contact, [false, true]);
         let mut region = [Vector2::zeros(); stepstack::stepping::LANDING_REGION_VERTICES];

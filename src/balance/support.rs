@@ -7,14 +7,22 @@ use nalgebra::{Vector2, Vector3};
 
 use super::{BalanceError, ConvexPolygon, MAX_HULL_POINTS};
 use crate::constraints::{CORNERS, SOLES};
+use crate::stepping::CapturePointHold;
+
+/// Half the side of the square around the middle of the feet that ξ is
+/// brought into when the robot recentres, m.
+pub const CENTRE_HALF_SIDE: f64 = 0.005;
 
 /// How far the extended polygon reaches past the support polygon's corners
-/// (forward, backward and to each side, in world axes), m.
+/// (forward, backward and to each side, in world axes), m; or, with
+/// `landing`, the extended polygon is where a step can land, set each tick
+/// of double support by [`SupportRegions::set_landing_reach`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepReach {
     pub forward: f64,
     pub backward: f64,
     pub lateral: f64,
+    pub landing: bool,
 }
 
 /// When a robot that stepped counts as at rest again.
@@ -43,6 +51,8 @@ pub struct SupportRegions {
     landing: Option<ConvexPolygon>,
     /// Since the last touchdown, until the CoM has come to rest, s.
     settling_since: Option<f64>,
+    /// While the robot returns to its nominal stance: where ξ is held.
+    hold: Option<ConvexPolygon>,
 }
 
 impl SupportRegions {
@@ -72,6 +82,7 @@ impl SupportRegions {
             extended: support,
             landing: None,
             settling_since: None,
+            hold: None,
         };
         regions.update(corners, [true; SOLES]);
         Ok(regions)
@@ -100,15 +111,39 @@ impl SupportRegions {
             self.task_support = polygon.expanded(-self.margin).unwrap_or(polygon);
             self.support = polygon;
         }
-        if in_contact == [true; SOLES] {
+        if in_contact == [true; SOLES] && !self.reach.landing {
             self.extended = self.grown(corners).unwrap_or(self.extended);
+        }
+    }
+
+    /// With a landing reach, in double support: the extended polygon becomes
+    /// the hull of the support polygon and, for each sole, its footprint
+    /// moved to every vertex of `regions[sole]` (where its frame origin may
+    /// land around the other sole; `origins[sole]` is where it is now,
+    /// world, m). Otherwise, or for a degenerate hull, nothing changes.
+    pub fn set_landing_reach(&mut self, regions: [&[Vector2<f64>]; SOLES], corners: &[Vector3<f64>; SOLES * CORNERS], origins: [Vector2<f64>; SOLES]) {
+        if !self.reach.landing {
+            return;
+        }
+        let mut points = [Vector2::zeros(); MAX_HULL_POINTS];
+        let mut count = 0;
+        for swing in 0..SOLES {
+            let Some(reachable) = self.reachable(swing, regions[swing], corners, origins[swing]) else { return };
+            for vertex in reachable.vertices() {
+                let Some(slot) = points.get_mut(count) else { return };
+                *slot = *vertex;
+                count += 1;
+            }
+        }
+        if let Ok(polygon) = ConvexPolygon::convex_hull(&points[..count]) {
+            self.extended = polygon;
         }
     }
 
     /// Hull of every corner moved by the step reach in each of its four
     /// diagonal directions.
     fn grown(&self, corners: &[Vector3<f64>; SOLES * CORNERS]) -> Option<ConvexPolygon> {
-        let StepReach { forward, backward, lateral } = self.reach;
+        let StepReach { forward, backward, lateral, .. } = self.reach;
         let offsets = [
             Vector2::new(forward, lateral),
             Vector2::new(forward, -lateral),
@@ -163,6 +198,12 @@ impl SupportRegions {
         corners: &[Vector3<f64>; SOLES * CORNERS],
         swing_origin: Vector2<f64>,
     ) -> Option<ConvexPolygon> {
+        self.reachable(swing, region, corners, swing_origin)?.intersection(&self.extended).ok()
+    }
+
+    /// Hull of the stance sole's corners and the swing sole's footprint moved
+    /// to every vertex of `region`.
+    fn reachable(&self, swing: usize, region: &[Vector2<f64>], corners: &[Vector3<f64>; SOLES * CORNERS], swing_origin: Vector2<f64>) -> Option<ConvexPolygon> {
         let stance = 1 - swing;
         let mut points = [Vector2::zeros(); MAX_HULL_POINTS];
         let mut count = 0;
@@ -176,14 +217,40 @@ impl SupportRegions {
                 count += 1;
             }
         }
-        let reachable = ConvexPolygon::convex_hull(&points[..count]).ok()?;
-        reachable.intersection(&self.extended).ok()
+        ConvexPolygon::convex_hull(&points[..count]).ok()
+    }
+
+    /// Holds ξ over a sole (its footprint shrunk by the margin) or between
+    /// the feet (a square of half side [`CENTRE_HALF_SIDE`] around the middle
+    /// of the two footprints), or releases it (`None`). A degenerate
+    /// polygon releases it.
+    pub fn set_hold(&mut self, hold: Option<CapturePointHold>) {
+        self.hold = hold.and_then(|hold| match hold {
+            CapturePointHold::Sole(s) => {
+                let sole = self.sole_polygons.get(s)?;
+                sole.expanded(-self.margin).ok()
+            }
+            CapturePointHold::Centre => {
+                let c = 0.5 * (self.sole_polygons[0].centroid() + self.sole_polygons[1].centroid());
+                let h = CENTRE_HALF_SIDE;
+                ConvexPolygon::from_box(c.x - h, c.x + h, c.y - h, c.y + h).ok()
+            }
+        });
+    }
+
+    /// Where ξ is held while the robot recentres, if it is.
+    pub fn hold(&self) -> Option<&ConvexPolygon> {
+        self.hold.as_ref()
     }
 
     /// The polygon balance tasks asking for the extended polygon get: the
-    /// shrunk support polygon while settling, the landing polygon while a
-    /// foot swings, otherwise the extended polygon.
+    /// hold while the robot recentres, the shrunk support polygon while
+    /// settling, the landing polygon while a foot swings, otherwise the
+    /// extended polygon.
     pub fn for_extended_tasks(&self) -> &ConvexPolygon {
+        if let Some(hold) = &self.hold {
+            return hold;
+        }
         if self.settling_since.is_some() {
             &self.task_support
         } else {

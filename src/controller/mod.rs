@@ -32,7 +32,7 @@ use crate::balance::{SettleRule, StepReach, SupportRegions};
 use crate::constraints::{HardConstraints, SOLES};
 use crate::hqp::{HierarchicalQp, HqpStatus};
 use crate::robot::{Robot, RobotData};
-use crate::stepping::{StepInputs, StepPhase, SteppingMachine, SwingTarget, LANDING_REGION_VERTICES};
+use crate::stepping::{landing_region, side_of, StepInputs, StepPhase, SteppingMachine, SwingTarget, LANDING_REGION_VERTICES};
 use crate::tasks::{Task, TaskContext};
 
 /// Joint damping of the fallback torque, N·m·s/rad.
@@ -216,6 +216,7 @@ impl Controller {
     /// Contacts and stepping: the stepping machine decides the contact set
     /// and the swing target; a change of contacts refills the support regions.
     fn step(&mut self, time: f64, capture_point: Vector2<f64>, omega: f64, sole_forces: [f64; 2]) -> (Option<SwingTarget>, StepPhase) {
+        self.update_landing_reach();
         let Some(machine) = self.stepping.as_mut() else { return (None, StepPhase::DoubleSupport) };
         let frames = &self.model.frames;
         let inputs = StepInputs {
@@ -227,9 +228,12 @@ impl Controller {
             support_polygon: self.regions.support(),
             sole_polygons: [&self.regions.sole_polygons()[0], &self.regions.sole_polygons()[1]],
             omega,
+            com: self.model.com.xy(),
+            com_velocity: self.model.com_velocity.xy(),
         };
         let command = machine.update(&inputs);
         let phase = machine.phase();
+        self.regions.set_hold(command.hold);
         let changed = command.in_contact != self.in_contact;
         if changed {
             self.in_contact = command.in_contact;
@@ -240,6 +244,22 @@ impl Controller {
             self.update_landing(command.swing);
         }
         (command.swing, phase)
+    }
+
+    /// In double support, where each sole could land around the other, for
+    /// an extended polygon of the landing reach.
+    fn update_landing_reach(&mut self) {
+        let Some(machine) = self.stepping.as_ref().filter(|_| self.in_contact == [true; SOLES]) else { return };
+        let frame = |s: usize| &self.model.frames[self.model.sole_frame(s)];
+        let origins = [frame(0).position.xy(), frame(1).position.xy()];
+        let mut regions = [[Vector2::zeros(); LANDING_REGION_VERTICES]; SOLES];
+        for (swing, region) in regions.iter_mut().enumerate() {
+            let stance = frame(1 - swing);
+            let stance_yaw = yaw_of(&stance.rotation);
+            let side = side_of(origins[swing], origins[1 - swing], stance_yaw, swing);
+            landing_region(machine.settings(), origins[1 - swing], stance_yaw, side, region);
+        }
+        self.regions.set_landing_reach([&regions[0], &regions[1]], &self.hard.corner_positions, origins);
     }
 
     /// The landing polygon for a step that starts now (or none).
@@ -474,6 +494,7 @@ fn step_reach(robot: &Robot, settings: &ControllerSettings) -> StepReach {
         forward: given.forward.unwrap_or((reach.max_step_length - 0.5 * sole_length).max(0.0)),
         backward: given.backward.unwrap_or(0.25 * reach.max_step_length),
         lateral: given.lateral.unwrap_or(0.125 * reach.max_step_width),
+        landing: given.landing_reach && settings.stepping.is_some(),
     }
 }
 

@@ -17,12 +17,20 @@
 //! "height" is the sole's z minus the stance sole's z ("ground z", a flat
 //! horizontal ground as in the paper).
 
+mod geometry;
+mod recenter;
 mod settings;
 
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
+pub use geometry::{landing_region, landing_turn, side_of, LANDING_REGION_VERTICES, SWING_CHOICE_TOLERANCE, TURN_CONE};
+pub use recenter::{CapturePointHold, RecenterSettings};
 pub use settings::{SteppingError, SteppingSettings};
+
+use self::recenter::{Nominal, Placement, Stage};
+
+use self::geometry::{centre_of, clamp_step, closest_sole, lateral_side, sole_height};
 
 use self::settings::lift_tolerance;
 use crate::balance::{ConvexPolygon, LinearInvertedPendulum};
@@ -81,11 +89,15 @@ pub struct StepInputs<'a> {
     /// Convex hull of the soles currently in contact (both in double support,
     /// the stance sole while swinging), world, m. Only read in double support.
     pub support_polygon: &'a ConvexPolygon,
-    /// Each sole's own footprint, world, m, indexed by sole. Only read in
-    /// double support, to choose the swing foot.
+    /// Each sole's own footprint, world, m, indexed by sole: to choose the
+    /// swing foot, and for the return to the nominal stance.
     pub sole_polygons: [&'a ConvexPolygon; 2],
     /// LIP eigenfrequency ω = √(g / z_c), 1/s, for the prediction (12).
     pub omega: f64,
+    /// Horizontal CoM, world, m (read by the return to the nominal stance).
+    pub com: Vector2<f64>,
+    /// Horizontal CoM velocity, world, m/s (the same).
+    pub com_velocity: Vector2<f64>,
 }
 
 /// Target for the swing sole.
@@ -111,6 +123,9 @@ pub struct StepCommand {
     pub in_contact: [bool; 2],
     /// Swing target, `None` in double support.
     pub swing: Option<SwingTarget>,
+    /// While the robot returns to its nominal stance, where ξ is to be held
+    /// instead of the extended polygon; `None` otherwise.
+    pub hold: Option<CapturePointHold>,
 }
 
 /// Why a touchdown was accepted.
@@ -152,6 +167,31 @@ pub enum StepEvent {
         /// Measured height above the stance sole, m.
         height: f64,
     },
+    /// Sole `sole` was still below step height (`height` m above the
+    /// ground) `max_lift_time` after lift-off: the target moves down anyway.
+    LiftTimedOut {
+        /// Time, s.
+        time: f64,
+        /// Swing sole index.
+        sole: usize,
+        /// Measured height above the stance sole, m.
+        height: f64,
+    },
+    /// At rest off the nominal stance, a recentering step of sole `sole` to
+    /// `target` (world, m) starts with a weight shift over the other sole.
+    RecenterStarted {
+        /// Time, s.
+        time: f64,
+        /// Sole that will step.
+        sole: usize,
+        /// Where its frame origin goes, m.
+        target: Vector2<f64>,
+    },
+    /// The robot is back in its nominal stance with ξ between the feet, at rest.
+    Recentered {
+        /// Time, s.
+        time: f64,
+    },
     /// Sole `sole` landed at `position` (world, m); contact restored.
     Touchdown {
         /// Time, s.
@@ -172,6 +212,9 @@ impl StepEvent {
             StepEvent::CapturePointLeftSupport { time, .. }
             | StepEvent::LiftOff { time, .. }
             | StepEvent::StepHeightReached { time, .. }
+            | StepEvent::LiftTimedOut { time, .. }
+            | StepEvent::RecenterStarted { time, .. }
+            | StepEvent::Recentered { time }
             | StepEvent::Touchdown { time, .. } => time,
         }
     }
@@ -193,6 +236,13 @@ pub struct SteppingMachine {
     swing_side: f64,
     /// Heading of the swing sole for the current step, rad, fixed at lift-off.
     swing_yaw: f64,
+    /// The return to the nominal stance: its stage, since when the CoM has
+    /// been at rest, the nominal stance (taken at the first update) and the
+    /// target of a recentering step.
+    stage: Stage,
+    rest_since: Option<f64>,
+    nominal: Option<Nominal>,
+    placement: Option<Placement>,
     events: [StepEvent; EVENT_LOG_CAPACITY],
     event_len: usize,
     events_dropped: u64,
@@ -212,6 +262,10 @@ impl SteppingMachine {
             lift_off_time: 0.0,
             swing_side: 1.0,
             swing_yaw: 0.0,
+            stage: Stage::Idle,
+            rest_since: None,
+            nominal: None,
+            placement: None,
             events: [StepEvent::LiftOff { time: 0.0, sole: 0 }; EVENT_LOG_CAPACITY],
             event_len: 0,
             events_dropped: 0,
@@ -254,6 +308,10 @@ impl SteppingMachine {
         self.lift_off_time = 0.0;
         self.swing_side = 1.0;
         self.swing_yaw = 0.0;
+        self.stage = Stage::Idle;
+        self.rest_since = None;
+        self.nominal = None;
+        self.placement = None;
         self.event_len = 0;
         self.events_dropped = 0;
     }
@@ -297,98 +355,202 @@ impl SteppingMachine {
     /// before touchdown. Inputs are expected finite; a NaN ξ never triggers
     /// a step.
     pub fn update(&mut self, inputs: &StepInputs) -> StepCommand {
-        let now = inputs.time;
-        let settings = self.settings;
+        if self.nominal.is_none() {
+            self.nominal = Some(Nominal::of(inputs));
+        }
         match self.phase {
-            StepPhase::DoubleSupport => {
-                let since = *self.double_support_since.get_or_insert(now);
-                let distance = inputs.support_polygon.signed_distance(inputs.capture_point);
-                let rested = now - since >= settings.min_double_support_time - TIME_TOLERANCE;
-                if distance > settings.exit_margin && rested {
-                    let swing = self.choose_swing(inputs);
-                    let stance = 1 - swing;
-                    self.swing_side = lateral_side(inputs, swing, stance);
-                    let middle = 0.5 * (inputs.sole_positions[0].xy() + inputs.sole_positions[1].xy());
-                    let stance_yaw = inputs.sole_yaw[stance];
-                    self.swing_yaw = stance_yaw
-                        + landing_turn(inputs.capture_point - middle, stance_yaw, settings.max_step_turn, settings.turn_dead_band);
-                    self.lift_off_time = now;
-                    self.record(StepEvent::CapturePointLeftSupport {
-                        time: now,
-                        capture_point: inputs.capture_point,
-                        signed_distance: distance,
-                    });
-                    self.record(StepEvent::LiftOff {
-                        time: now,
-                        sole: swing,
-                    });
-                    self.phase = StepPhase::Lifting { swing, since: now };
-                    return self.swing_command(swing, inputs, settings.step_height);
-                }
-                StepCommand {
-                    in_contact: [true, true],
-                    swing: None,
-                }
-            }
-            StepPhase::Lifting { swing, .. } => {
-                let height = sole_height(inputs, swing);
-                if height >= settings.step_height - lift_tolerance(settings.step_height) {
-                    self.record(StepEvent::StepHeightReached {
-                        time: now,
-                        sole: swing,
-                        height,
-                    });
-                    self.phase = StepPhase::Landing { swing, since: now };
-                    return self.swing_command(swing, inputs, 0.0);
-                }
-                self.swing_command(swing, inputs, settings.step_height)
-            }
-            StepPhase::Landing { swing, .. } => {
-                let lifted_long_enough =
-                    now - self.lift_off_time >= settings.min_lift_time - TIME_TOLERANCE;
-                let cause = if inputs.sole_normal_forces[swing] >= settings.touchdown_force {
-                    Some(TouchdownCause::Force)
-                } else if sole_height(inputs, swing) <= settings.touchdown_height {
-                    Some(TouchdownCause::Height)
-                } else {
-                    None
-                };
-                match cause {
-                    Some(cause) if lifted_long_enough => {
-                        self.record(StepEvent::Touchdown {
-                            time: now,
-                            sole: swing,
-                            position: inputs.sole_positions[swing],
-                            cause,
-                        });
-                        self.phase = StepPhase::DoubleSupport;
-                        self.double_support_since = Some(now);
-                        StepCommand {
-                            in_contact: [true, true],
-                            swing: None,
-                        }
-                    }
-                    _ => self.swing_command(swing, inputs, 0.0),
-                }
-            }
+            StepPhase::DoubleSupport => self.double_support(inputs),
+            StepPhase::Lifting { swing, since } => self.lifting(inputs, swing, since),
+            StepPhase::Landing { swing, .. } => self.landing(inputs, swing),
         }
     }
 
-    /// Command for a swinging sole with the target `height` m above ground.
+    fn double_support(&mut self, inputs: &StepInputs) -> StepCommand {
+        let now = inputs.time;
+        let settings = self.settings;
+        let since = *self.double_support_since.get_or_insert(now);
+        let distance = inputs.support_polygon.signed_distance(inputs.capture_point);
+        let rested = now - since >= settings.min_double_support_time - TIME_TOLERANCE;
+        if distance > settings.exit_margin && rested {
+            let swing = self.choose_swing(inputs);
+            let stance = 1 - swing;
+            self.swing_side = lateral_side(inputs, swing, stance);
+            let middle = 0.5 * (inputs.sole_positions[0].xy() + inputs.sole_positions[1].xy());
+            let stance_yaw = inputs.sole_yaw[stance];
+            self.swing_yaw =
+                stance_yaw + landing_turn(inputs.capture_point - middle, stance_yaw, settings.max_step_turn, settings.turn_dead_band);
+            self.stage = Stage::Idle;
+            self.placement = None;
+            self.record(StepEvent::CapturePointLeftSupport { time: now, capture_point: inputs.capture_point, signed_distance: distance });
+            return self.lift_off(inputs, swing);
+        }
+        let hold = match settings.recenter {
+            Some(recenter) => self.recenter(inputs, &recenter, distance, rested),
+            None => None,
+        };
+        if let Stage::Stepping { swing } = self.stage {
+            return self.lift_off(inputs, swing);
+        }
+        StepCommand { in_contact: [true, true], swing: None, hold }
+    }
+
+    /// Sole `swing` leaves the ground now.
+    fn lift_off(&mut self, inputs: &StepInputs, swing: usize) -> StepCommand {
+        if let (Stage::Stepping { .. }, Some(placement)) = (self.stage, self.placement) {
+            self.swing_side = lateral_side(inputs, swing, 1 - swing);
+            self.swing_yaw = placement.yaw;
+        }
+        self.lift_off_time = inputs.time;
+        self.rest_since = None;
+        self.record(StepEvent::LiftOff { time: inputs.time, sole: swing });
+        self.phase = StepPhase::Lifting { swing, since: inputs.time };
+        self.swing_command(swing, inputs, self.settings.step_height)
+    }
+
+    /// The return to the nominal stance, in double support: returns where ξ
+    /// is to be held; a recentering step that may lift off now leaves the
+    /// stage at `Stepping`.
+    fn recenter(&mut self, inputs: &StepInputs, recenter: &RecenterSettings, support_distance: f64, rested: bool) -> Option<CapturePointHold> {
+        let now = inputs.time;
+        let at_rest = inputs.com_velocity.norm() < recenter.rest_speed && support_distance < 0.0;
+        self.rest_since = if at_rest { Some(self.rest_since.unwrap_or(now)) } else { None };
+        let off_centre = |inputs: &StepInputs| (inputs.capture_point - centre_of(inputs)).amax() - recenter.centre_tolerance;
+        match self.stage {
+            Stage::Idle => {
+                let settled = self.rest_since.is_some_and(|t| now - t >= recenter.rest_time - TIME_TOLERANCE);
+                let nominal = self.nominal?;
+                if !settled {
+                    return None;
+                }
+                if nominal.is_off(inputs, recenter) {
+                    let swing = nominal.best_swing(inputs, inputs.com);
+                    let placement = nominal.placement(inputs, swing);
+                    self.placement = Some(placement);
+                    let start = inputs.sole_polygons[1 - swing].signed_distance(inputs.capture_point);
+                    self.stage = Stage::Shifting { swing, since: now, start };
+                    self.record(StepEvent::RecenterStarted { time: now, sole: swing, target: placement.position });
+                    Some(CapturePointHold::Sole(1 - swing))
+                } else if off_centre(inputs) > 0.0 {
+                    self.stage = Stage::Centering { since: now, start: off_centre(inputs) };
+                    Some(CapturePointHold::Centre)
+                } else {
+                    None
+                }
+            }
+            Stage::Shifting { swing, since, start } => {
+                let stance = 1 - swing;
+                let distance = inputs.sole_polygons[stance].signed_distance(inputs.capture_point);
+                if distance <= -recenter.shift_margin && rested {
+                    self.stage = Stage::Stepping { swing };
+                } else if now - since > recenter.max_shift_time || distance > start + recenter.abort_distance {
+                    self.give_up();
+                    return None;
+                }
+                Some(CapturePointHold::Sole(stance))
+            }
+            Stage::Centering { since, start } => {
+                let off = off_centre(inputs);
+                // Done within half the tolerance, nearly still: a centring
+                // that stopped at the tolerance would start again at once.
+                if off <= -0.5 * recenter.centre_tolerance && inputs.com_velocity.norm() < 0.5 * recenter.rest_speed {
+                    self.give_up();
+                    self.record(StepEvent::Recentered { time: now });
+                    return None;
+                }
+                if now - since > recenter.max_shift_time || off > start.max(0.0) + recenter.abort_distance {
+                    self.give_up();
+                    return None;
+                }
+                Some(CapturePointHold::Centre)
+            }
+            Stage::Stepping { swing } => Some(CapturePointHold::Sole(1 - swing)),
+        }
+    }
+
+    /// A recentering step in the air whose stance sole ξ has left (a push
+    /// came) becomes a step toward ξ.
+    fn recenter_interrupted(&mut self, inputs: &StepInputs, swing: usize) {
+        let (Stage::Stepping { .. }, Some(recenter)) = (self.stage, self.settings.recenter) else { return };
+        if inputs.sole_polygons[1 - swing].signed_distance(inputs.capture_point) > recenter.abort_distance {
+            self.give_up();
+        }
+    }
+
+    /// Back to waiting for the next rest.
+    fn give_up(&mut self) {
+        self.stage = Stage::Idle;
+        self.rest_since = None;
+        self.placement = None;
+    }
+
+    fn lifting(&mut self, inputs: &StepInputs, swing: usize, since: f64) -> StepCommand {
+        self.recenter_interrupted(inputs, swing);
+        let now = inputs.time;
+        let settings = self.settings;
+        let height = sole_height(inputs, swing);
+        let reached = height >= settings.step_height - lift_tolerance(settings.step_height);
+        // A leg that cannot lift in time (torque-limited, or at full
+        // stretch) must not hold the machine in the air: past
+        // `max_lift_time` the foot comes down where it can.
+        let timed_out = now - since >= settings.max_lift_time - TIME_TOLERANCE;
+        if reached || timed_out {
+            self.record(if reached {
+                StepEvent::StepHeightReached { time: now, sole: swing, height }
+            } else {
+                StepEvent::LiftTimedOut { time: now, sole: swing, height }
+            });
+            self.phase = StepPhase::Landing { swing, since: now };
+            return self.swing_command(swing, inputs, 0.0);
+        }
+        self.swing_command(swing, inputs, settings.step_height)
+    }
+
+    fn landing(&mut self, inputs: &StepInputs, swing: usize) -> StepCommand {
+        self.recenter_interrupted(inputs, swing);
+        let now = inputs.time;
+        let settings = self.settings;
+        let lifted_long_enough = now - self.lift_off_time >= settings.min_lift_time - TIME_TOLERANCE;
+        let cause = if inputs.sole_normal_forces[swing] >= settings.touchdown_force {
+            Some(TouchdownCause::Force)
+        } else if sole_height(inputs, swing) <= settings.touchdown_height {
+            Some(TouchdownCause::Height)
+        } else {
+            None
+        };
+        match cause {
+            Some(cause) if lifted_long_enough => {
+                self.record(StepEvent::Touchdown { time: now, sole: swing, position: inputs.sole_positions[swing], cause });
+                self.phase = StepPhase::DoubleSupport;
+                self.double_support_since = Some(now);
+                self.rest_since = None;
+                if matches!(self.stage, Stage::Stepping { .. }) {
+                    let start = (inputs.capture_point - centre_of(inputs)).amax();
+                    self.stage = Stage::Centering { since: now, start };
+                    self.placement = None;
+                    return StepCommand { in_contact: [true, true], swing: None, hold: Some(CapturePointHold::Centre) };
+                }
+                StepCommand { in_contact: [true, true], swing: None, hold: None }
+            }
+            _ => self.swing_command(swing, inputs, 0.0),
+        }
+    }
+
+    /// Command for a swinging sole with the target `height` m above ground:
+    /// ξ (adjusted) for a step that catches ξ, the nominal placement for a
+    /// recentering step (ξ then held over the stance sole).
     fn swing_command(&self, swing: usize, inputs: &StepInputs, height: f64) -> StepCommand {
         let stance = 1 - swing;
         let ground = inputs.sole_positions[stance].z;
-        let xy = self.adjusted_target(inputs, stance);
+        let (xy, yaw, hold) = match (self.stage, self.placement) {
+            (Stage::Stepping { .. }, Some(placement)) => (placement.position, placement.yaw, Some(CapturePointHold::Sole(stance))),
+            _ => (self.adjusted_target(inputs, stance), self.swing_yaw, None),
+        };
         let mut in_contact = [true, true];
         in_contact[swing] = false;
         StepCommand {
             in_contact,
-            swing: Some(SwingTarget {
-                sole: swing,
-                position: Vector3::new(xy.x, xy.y, ground + height),
-                yaw: self.swing_yaw,
-                phase: self.phase,
-            }),
+            swing: Some(SwingTarget { sole: swing, position: Vector3::new(xy.x, xy.y, ground + height), yaw, phase: self.phase }),
+            hold,
         }
     }
 
@@ -407,19 +569,7 @@ impl SteppingMachine {
         stance_yaw: f64,
         out: &mut [Vector2<f64>; LANDING_REGION_VERTICES],
     ) -> usize {
-        let (s, c) = stance_yaw.sin_cos();
-        let length = self.settings.max_step_length;
-        let first = (self.settings.min_foot_separation / length).asin();
-        let span = std::f64::consts::PI - 2.0 * first;
-        for (i, vertex) in out.iter_mut().enumerate() {
-            // Angles from the stance sole's forward axis toward the swing
-            // side; listed so that the loop runs counter-clockwise in world.
-            let k = if self.swing_side > 0.0 { i } else { LANDING_REGION_VERTICES - 1 - i };
-            let angle = first + span * k as f64 / (LANDING_REGION_VERTICES - 1) as f64;
-            let local = Vector2::new(length * angle.cos(), self.swing_side * length * angle.sin());
-            *vertex = stance_origin + Vector2::new(c * local.x - s * local.y, s * local.x + c * local.y);
-        }
-        LANDING_REGION_VERTICES
+        landing_region(&self.settings, stance_origin, stance_yaw, self.swing_side, out)
     }
 
     /// The sole to lift: the one closest to ξ (the paper's rule), unless
@@ -480,99 +630,3 @@ impl SteppingMachine {
     }
 }
 
-/// Vertices of [`SteppingMachine::landing_region`].
-pub const LANDING_REGION_VERTICES: usize = 5;
-
-/// How much nearer to ξ the far sole must be able to land before it is
-/// chosen over the closest one, m.
-pub const SWING_CHOICE_TOLERANCE: f64 = 0.02;
-
-/// ξ headings further than this from the stance sole's forward axis (60°)
-/// do not turn the step: a step sideways or backward keeps its heading.
-pub const TURN_CONE: f64 = 1.05;
-
-/// How much a step turns the swing sole's heading, rad (counter-clockwise
-/// positive), from `direction` (world, m: ξ relative to the feet's
-/// midpoint at lift-off) and the stance sole's heading `stance_yaw` (rad).
-///
-/// Feet that keep their heading can face a ball across the body only with
-/// the chest's yaw, and each step past the other foot twists the body
-/// further. Turning the landing sole toward where ξ goes lets the body turn
-/// over the steps. The turn is the angle between ξ's
-/// heading and the stance sole's, less `dead_band`, at most `max_turn`;
-/// zero when ξ is within `dead_band` of straight ahead, beyond
-/// [`TURN_CONE`], or at the midpoint.
-pub fn landing_turn(direction: Vector2<f64>, stance_yaw: f64, max_turn: f64, dead_band: f64) -> f64 {
-    if direction.norm_squared() < 1e-12 {
-        return 0.0;
-    }
-    let relative = direction.y.atan2(direction.x) - stance_yaw;
-    let relative = relative.sin().atan2(relative.cos());
-    if relative.abs() >= TURN_CONE {
-        return 0.0;
-    }
-    (relative.abs() - dead_band).clamp(0.0, max_turn).copysign(relative)
-}
-
-/// Swing sole height above the stance sole ("ground z"), m.
-fn sole_height(inputs: &StepInputs, swing: usize) -> f64 {
-    inputs.sole_positions[swing].z - inputs.sole_positions[1 - swing].z
-}
-
-/// Sole whose frame origin is horizontally closest to ξ (0 on a tie).
-fn closest_sole(inputs: &StepInputs) -> usize {
-    let d0 = (inputs.sole_positions[0].xy() - inputs.capture_point).norm_squared();
-    let d1 = (inputs.sole_positions[1].xy() - inputs.capture_point).norm_squared();
-    if d1 < d0 {
-        1
-    } else {
-        0
-    }
-}
-
-/// +1 if the swing sole is left of the stance sole (in the stance frame),
-/// −1 if right. Coincident frames cannot happen with two feet on the ground;
-/// fall back to "sole 1 is the left one".
-fn lateral_side(inputs: &StepInputs, swing: usize, stance: usize) -> f64 {
-    let w = inputs.sole_positions[swing].xy() - inputs.sole_positions[stance].xy();
-    let (s, c) = inputs.sole_yaw[stance].sin_cos();
-    let lateral = -s * w.x + c * w.y;
-    if lateral > 1e-6 {
-        1.0
-    } else if lateral < -1e-6 {
-        -1.0
-    } else if swing == 1 {
-        1.0
-    } else {
-        -1.0
-    }
-}
-
-/// Projection of `p` (stance frame, m) onto {side·y ≥ min_sep} ∩ {|p| ≤ max_len}
-/// (a convex set, non-empty because max_len > min_sep ≥ 0).
-///
-/// The projection onto an intersection of two convex sets is the projection
-/// onto one of them if that lands in the other, and otherwise lies on both
-/// boundaries (here: one of the two corner points).
-fn clamp_step(p: Vector2<f64>, side: f64, min_sep: f64, max_len: f64) -> Vector2<f64> {
-    // Work with u = lateral distance toward the swing foot's own side.
-    let x = p.x;
-    let u = side * p.y;
-    let in_half = |u: f64| u >= min_sep;
-    let in_disk = |x: f64, u: f64| x * x + u * u <= max_len * max_len;
-    let norm = (x * x + u * u).sqrt();
-    let (x, u) = if in_half(u) && norm <= max_len {
-        (x, u)
-    } else if norm > max_len && in_half(u * max_len / norm) {
-        // Radial projection onto the disk already satisfies the separation.
-        (x * max_len / norm, u * max_len / norm)
-    } else if in_disk(x, u.max(min_sep)) {
-        // Projection onto the half-plane lies within reach.
-        (x, u.max(min_sep))
-    } else {
-        // Nearest of the two points where both boundaries meet.
-        let corner = (max_len * max_len - min_sep * min_sep).max(0.0).sqrt();
-        (corner.copysign(x), min_sep)
-    };
-    Vector2::new(x, side * u)
-}

@@ -63,6 +63,14 @@ pub struct SteppingSettings {
     /// turn the step, rad (0.35, 20°), so a walk straight ahead stays
     /// straight.
     pub turn_dead_band: f64,
+    /// A swing sole still below step height this long after lift-off is
+    /// sent down anyway, s (0.3, about three times a lift here): a leg that
+    /// cannot lift in time lands where it can instead of holding the
+    /// machine in its lift phase.
+    pub max_lift_time: f64,
+    /// Return to the nominal stance once at rest (`None`, the paper's
+    /// machine: the robot stays in whatever stance its steps left).
+    pub recenter: Option<super::RecenterSettings>,
 }
 
 impl Default for SteppingSettings {
@@ -79,6 +87,8 @@ impl Default for SteppingSettings {
             capture_horizon: 0.2,
             max_step_turn: 0.5,
             turn_dead_band: 0.35,
+            max_lift_time: 0.3,
+            recenter: None,
         }
     }
 }
@@ -100,6 +110,7 @@ impl SteppingSettings {
     /// end the instant it starts); `min_lift_time ≥ 0`;
     /// `min_double_support_time ≥ 0`; `min_foot_separation ≥ 0`;
     /// `capture_horizon ≥ 0`; `max_step_turn ≥ 0`; `turn_dead_band ≥ 0`;
+    /// `max_lift_time > 0`;
     /// `max_step_length > min_foot_separation` (otherwise no target satisfies
     /// both foot rules).
     pub fn validate(&self) -> Result<(), SteppingError> {
@@ -115,6 +126,7 @@ impl SteppingSettings {
             ("capture_horizon", self.capture_horizon),
             ("max_step_turn", self.max_step_turn),
             ("turn_dead_band", self.turn_dead_band),
+            ("max_lift_time", self.max_lift_time),
         ];
         for (name, value) in fields {
             if !value.is_finite() {
@@ -151,6 +163,12 @@ impl SteppingSettings {
             if value < 0.0 {
                 return Err(invalid(name, value, "must be >= 0"));
             }
+        }
+        if let Some((name, value)) = self.recenter.as_ref().and_then(|r| r.first_invalid()) {
+            return Err(invalid(name, value, "must be > 0 and finite"));
+        }
+        if self.max_lift_time <= 0.0 {
+            return Err(invalid("max_lift_time", self.max_lift_time, "must be > 0"));
         }
         if self.max_step_length <= self.min_foot_separation {
             return Err(invalid(

@@ -38,6 +38,12 @@ pub struct ExtendedPolygonSettings {
     pub forward: Option<f64>,
     pub backward: Option<f64>,
     pub lateral: Option<f64>,
+    /// The extended polygon is every place a step can land (with stepping
+    /// on): the hull of the support polygon and of each sole's footprint
+    /// over the region the stepping rules let it land in around the other
+    /// sole. `forward`, `backward` and `lateral` are then unused. Default
+    /// false: the support polygon grown by the reach.
+    pub landing_reach: bool,
     /// After a touchdown the balance tasks use the support polygon until the
     /// CoM is slower than this, m/s (default 0.05).
     pub settle_speed: Option<f64>,
