@@ -6,7 +6,7 @@ use serde::Deserialize;
 
 use crate::controller::{ControllerSettings, LevelSettings};
 use crate::robot::Robot;
-use crate::stepping::SteppingSettings;
+use crate::stepping::{RecenterSettings, SteppingSettings};
 use crate::tasks::{HandTaskSettings, PolygonChoice, TaskSettings};
 
 /// The standing stack (`examples/stacks/standing.toml`): the CoM held where
@@ -85,6 +85,11 @@ pub struct StackTuning {
     /// (100 m/s² by default) instead of an acceleration whose reaction
     /// throws the trunk about.
     pub swing_max_error: f64,
+    /// In the [`balance`] stacks with stepping, return to the nominal
+    /// stance once at rest after a push (see
+    /// [`crate::stepping::RecenterSettings`]). The reach stacks never do: their
+    /// step is part of the reach.
+    pub recenter: bool,
 }
 
 impl Default for StackTuning {
@@ -99,7 +104,20 @@ impl Default for StackTuning {
             com_damping: 5.0,
             swing_kp: 1000.0,
             swing_max_error: 0.1,
+            recenter: false,
         }
+    }
+}
+
+impl StackTuning {
+    /// The tuning of the [`balance`] stacks for push recovery: the reach's,
+    /// with the swing foot's error bounded at 0.2 m instead of 0.1 and the
+    /// return to the nominal stance on. The swing-foot task's PD has a top
+    /// speed of kp·max_error/kv (1.6 m/s at 0.1 m): a step across 0.4 to
+    /// 0.6 m then takes 0.3 to 0.4 s, while ξ runs ahead of a push faster
+    /// than that. At 0.2 m the top speed is 3.2 m/s.
+    pub fn for_balance() -> StackTuning {
+        StackTuning { swing_max_error: 0.2, recenter: true, ..StackTuning::default() }
     }
 }
 
@@ -170,6 +188,12 @@ pub enum Hands {
 /// the support polygon without; the swing foot; the trunk upright with the
 /// CoM height; one task per hand of the robot; the CoM brought to rest; the
 /// posture. The same levels as [`reach`] in modes `cp-step` and `cp`.
+///
+/// With stepping, the extended polygon is every place a step can land (the
+/// settings' `extended_polygon.landing_reach`): a push moves ξ to the side
+/// as far as a step can reach, which the reach's grown support polygon (an
+/// eighth of the step width sideways) does not cover; with `tuning.recenter`
+/// the robot steps back to its nominal stance once at rest.
 pub fn balance(robot: &Robot, stepping: bool, hands: Hands, tuning: &StackTuning) -> ControllerSettings {
     let mut levels = Vec::new();
     if stepping {
@@ -193,7 +217,9 @@ pub fn balance(robot: &Robot, stepping: bool, hands: Hands, tuning: &StackTuning
     }
     levels.push(LevelSettings::of(TaskSettings::Posture { kp: tuning.posture_kp, kv: None, joints: None }));
     let mut settings = ControllerSettings::with_levels(levels);
-    settings.stepping = stepping.then(|| SteppingSettings { step_height: tuning.step_height, ..SteppingSettings::for_robot(&robot.description.stepping) });
+    settings.extended_polygon.landing_reach = stepping;
+    let recenter = tuning.recenter.then(RecenterSettings::default);
+    settings.stepping = stepping.then(|| SteppingSettings { step_height: tuning.step_height, recenter, ..SteppingSettings::for_robot(&robot.description.stepping) });
     settings
 }
 

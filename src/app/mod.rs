@@ -9,5 +9,6 @@ pub mod plot;
 pub mod push;
 pub mod push_map;
 pub mod scenario;
+pub mod soak;
 pub mod summary;
 pub mod video;

@@ -71,7 +71,7 @@ impl Default for PushSettings {
             pushes: vec![Push { start: 1.0, duration: 0.1, direction_deg: 0.0, impulse: 20.0 }],
             body: None,
             duration: 4.0,
-            tuning: StackTuning::default(),
+            tuning: StackTuning::for_balance(),
             plant: PlantVariant::default(),
         }
     }
@@ -156,6 +156,11 @@ pub enum PushEvent {
     /// The robot came to rest: double support, CoM slower than [`REST_SPEED`],
     /// ξ inside the support polygon (once after each push or step).
     AtRest { time: f64 },
+    /// At rest off the nominal stance, the robot starts back to it: a
+    /// weight shift, then a step of sole `sole`.
+    RecenterStarted { time: f64, sole: usize },
+    /// Back in the nominal stance, ξ between the feet, at rest.
+    Recentered { time: f64 },
     /// The fall detector fired.
     Fell { time: f64 },
 }
@@ -169,6 +174,8 @@ impl PushEvent {
             | PushEvent::LiftOff { time, .. }
             | PushEvent::Touchdown { time, .. }
             | PushEvent::AtRest { time }
+            | PushEvent::RecenterStarted { time, .. }
+            | PushEvent::Recentered { time }
             | PushEvent::Fell { time } => time,
         }
     }
@@ -235,6 +242,7 @@ pub fn run_push(robot: &Arc<Robot>, settings: &PushSettings, mut observe: impl F
     let dt = robot.model.timestep();
     let total = (settings.duration / dt).round() as u64;
     let mut watch = Watch::new(settings, dt);
+    let hands = HandAnchors::new(robot, &simulation, &controller);
     let mut end = RunEnd::Completed;
     for tick in 0..total {
         let force = settings.pushes.iter().filter(|p| (p.ticks(dt).0..p.ticks(dt).1).contains(&tick)).map(Push::force).sum();
@@ -252,7 +260,9 @@ pub fn run_push(robot: &Arc<Robot>, settings: &PushSettings, mut observe: impl F
                 break;
             }
         }
-        watch.tick(&controller, simulation.data().time(), force != Vector3::zeros());
+        if watch.tick(&controller, simulation.data().time(), force != Vector3::zeros()) {
+            hands.follow_stance(&mut controller);
+        }
         let point = Vector3::from_column_slice(&simulation.data().xipos()[3 * body.index()..3 * body.index() + 3]);
         observe(&PushTick { time: simulation.data().time(), simulation: &simulation, controller: &controller, force, point });
     }
@@ -295,7 +305,8 @@ impl Watch {
         }
     }
 
-    fn tick(&mut self, controller: &Controller, time: f64, pushing: bool) {
+    /// Returns whether the robot has just come to rest or recentred.
+    fn tick(&mut self, controller: &Controller, time: f64, pushing: bool) -> bool {
         let balance = controller.balance();
         let support_distance = balance.support_polygon.signed_distance(balance.capture_point);
         let double = balance.in_contact == [true; 2];
@@ -307,13 +318,15 @@ impl Watch {
                 self.worst_excursion = self.worst_excursion.max(balance.capture_point_polygon(choice).signed_distance(balance.capture_point));
             }
         }
-        self.read_steps(controller);
+        let recentred = self.read_steps(controller);
         let speed = balance.com_velocity.xy().norm();
         let idle = controller.stepping().is_none_or(|m| m.swing_sole().is_none());
         if self.disturbed && double && idle && speed < REST_SPEED && support_distance < 0.0 && !pushing {
             self.events.push(PushEvent::AtRest { time });
             self.disturbed = false;
+            return true;
         }
+        recentred
     }
 
     /// Whether ξ already left the support since the last push started.
@@ -328,8 +341,11 @@ impl Watch {
         false
     }
 
-    fn read_steps(&mut self, controller: &Controller) {
-        let Some(machine) = controller.stepping() else { return };
+    /// Reads the stepping machine's new events; returns whether one of them
+    /// is a return to the nominal stance.
+    fn read_steps(&mut self, controller: &Controller) -> bool {
+        let Some(machine) = controller.stepping() else { return false };
+        let mut recentred = false;
         let log = machine.events();
         let total = machine.events_dropped() + log.len() as u64;
         let new = (total - self.step_events_seen).min(log.len() as u64) as usize;
@@ -340,10 +356,19 @@ impl Watch {
                     self.disturbed = true;
                 }
                 StepEvent::Touchdown { time, sole, .. } => self.events.push(PushEvent::Touchdown { time, sole }),
+                StepEvent::RecenterStarted { time, sole, .. } => self.events.push(PushEvent::RecenterStarted { time, sole }),
+                StepEvent::Recentered { time } => {
+                    self.events.push(PushEvent::Recentered { time });
+                    recentred = true;
+                }
+                StepEvent::CapturePointLeftSupport { time, .. } if !self.left_support_since_push() => {
+                    self.events.push(PushEvent::CapturePointLeftSupport { time })
+                }
                 _ => {}
             }
         }
         self.step_events_seen = total;
+        recentred
     }
 
     fn report(self, settings: &PushSettings, end: RunEnd, simulation: &Simulation, controller: &Controller) -> PushReport {
@@ -373,6 +398,52 @@ impl Watch {
             final_com_speed: balance.com_velocity.xy().norm(),
             final_soles: balance.sole_positions,
             events: self.events,
+        }
+    }
+}
+
+/// The hands' held points in the frame of the feet (the middle of the sole
+/// frames, their mean heading) at the start: once the robot has come to rest
+/// after a push and after it steps back to its nominal stance, the hands are
+/// held there again, in the new frame of the feet, so that a robot that
+/// stepped half a metre does not keep its arms stretched back to where it
+/// stood (the hand tasks, above the CoM damping, would pull it back).
+struct HandAnchors {
+    /// (hand name, position in the feet's frame, m).
+    offsets: Vec<(String, Vector3<f64>)>,
+}
+
+/// Origin (world, m) and heading (rad) of the frame of the feet.
+fn feet_frame(controller: &Controller) -> (Vector3<f64>, f64) {
+    let model = controller.model();
+    let sole = |s: usize| &model.frames[model.sole_frame(s)];
+    let origin = 0.5 * (sole(0).position + sole(1).position);
+    let heading: Vector2<f64> = (0..2).map(|s| sole(s).rotation.fixed_view::<2, 1>(0, 0).into_owned()).sum();
+    (Vector3::new(origin.x, origin.y, 0.0), heading.y.atan2(heading.x))
+}
+
+fn rotate_z(v: Vector3<f64>, angle: f64) -> Vector3<f64> {
+    let (s, c) = angle.sin_cos();
+    Vector3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z)
+}
+
+impl HandAnchors {
+    fn new(robot: &Robot, simulation: &Simulation, controller: &Controller) -> HandAnchors {
+        let (origin, yaw) = feet_frame(controller);
+        let offsets = robot
+            .hands
+            .iter()
+            .map(|h| (h.name.clone(), rotate_z(Vector3::from(simulation.data().site_position(h.site)) - origin, -yaw)))
+            .collect();
+        HandAnchors { offsets }
+    }
+
+    fn follow_stance(&self, controller: &mut Controller) {
+        let (origin, yaw) = feet_frame(controller);
+        for (name, offset) in &self.offsets {
+            // The hand exists (it was read from the robot) and the target is
+            // finite: this cannot fail for a robot whose stack holds its hands.
+            let _ = controller.set_hand_target(name, Some(origin + rotate_z(*offset, yaw)));
         }
     }
 }

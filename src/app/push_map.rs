@@ -51,7 +51,7 @@ impl Default for PushMapSettings {
             over: 0.1,
             duration: 4.0,
             body: None,
-            tuning: StackTuning::default(),
+            tuning: StackTuning::for_balance(),
             plant: PlantVariant::default(),
         }
     }
