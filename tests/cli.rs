@@ -105,3 +105,45 @@ fn a_short_run_writes_its_log_and_plots() {
     }
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// Runs `stepstack ARGS --out FOLDER`; returns (exit code, stderr, whether the folder exists after).
+fn run(name: &str, args: &[&str]) -> (Option<i32>, String, bool) {
+    let out = unique_folder(name);
+    let _ = std::fs::remove_dir_all(&out);
+    let output = Command::new(env!("CARGO_BIN_EXE_stepstack")).args(args).arg("--out").arg(&out).output().expect("the binary runs");
+    let written = out.exists();
+    let _ = std::fs::remove_dir_all(&out);
+    (output.status.code(), String::from_utf8_lossy(&output.stderr).into_owned(), written)
+}
+
+#[test]
+fn bad_push_map_and_soak_flags_are_refused_before_anything_runs() {
+    let cases: [(&str, &[&str], &str); 9] = [
+        ("shard-range", &["push-map", "--shard", "3/2"], "3/2"),
+        ("shard-zero", &["push-map", "--shard", "0/0"], "at least one slice"),
+        ("shard-syntax", &["push-map", "--shard", "2"], "I/N"),
+        ("push-negative", &["push", "--direction", "0", "--impulse", "-5"], "zero or positive"),
+        ("push-body", &["push", "--direction", "0", "--impulse", "5", "--body", "nose"], "no body \"nose\""),
+        ("push-mode", &["push", "--direction", "0", "--impulse", "5", "--mode", "com"], "cp-step"),
+        ("map-mode", &["push-map", "--mode", "fly"], "cp-step"),
+        ("soak-range", &["soak", "--min-impulse", "10", "--max-impulse", "5"], "--min-impulse"),
+        ("push-plant", &["push", "--direction", "0", "--impulse", "5", "--plant", "/nonexistent/robot.xml"], "/nonexistent/robot.xml"),
+    ];
+    for (name, args, expected) in cases {
+        let (code, stderr, written) = run(name, args);
+        assert_eq!(code, Some(2), "{args:?} must exit with 2; stderr:\n{stderr}");
+        assert!(stderr.contains(expected), "{args:?}: the message should mention {expected:?}, got:\n{stderr}");
+        assert!(!written, "{args:?}: nothing may be written");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    }
+}
+
+#[test]
+fn push_and_reach_exit_with_1_when_the_robot_falls_and_0_when_it_stands() {
+    let (code, stderr, _) = run("push-fall", &["push", "--direction", "0", "--impulse", "70", "--mode", "cp", "--duration", "2", "--no-plots"]);
+    assert_eq!(code, Some(1), "a 70 N·s push without a step topples the robot; stderr:\n{stderr}");
+    let (code, stderr, _) = run("push-stand", &["push", "--direction", "0", "--impulse", "5", "--duration", "1.5", "--no-plots"]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let (code, stderr, _) = run("reach-fall", &["reach", "--mode", "none", "--duration", "2", "--no-plots"]);
+    assert_eq!(code, Some(1), "without CoM or CP control the reach falls (the paper's Fig. 5); stderr:\n{stderr}");
+}

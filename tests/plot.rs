@@ -94,6 +94,7 @@ fn synthetic_rows(ball: Vector3<f64>, step: bool) -> Vec<LogRow> {
                 hand,
                 outcome: TickOutcome::Solved,
                 level_status: vec![],
+                push_force: Vector2::zeros(),
                 tick_time: 0.8e-3,
                 solve_time: 0.6e-3,
             }

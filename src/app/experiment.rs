@@ -72,9 +72,12 @@ pub struct ExperimentReport {
     pub median_tick: Duration,
 }
 
+/// Off-screen filming of a run. The renderer is made at the first frame,
+/// for the model the plant simulates (which a plant variant may change).
 struct Filming {
-    renderer: OffscreenRenderer,
-    data: Data,
+    renderer: Option<(OffscreenRenderer, Data)>,
+    width: u32,
+    height: u32,
     rgb: Vec<u8>,
     video: Option<VideoWriter>,
     frames_folder: Option<PathBuf>,
@@ -101,32 +104,40 @@ impl Filming {
         }
         self.next_frame_time += self.frame_period;
         let start = Instant::now();
-        let result = (|| -> Result<(), ExperimentError> {
-            self.data.copy_from(view.simulation.data()).map_err(RenderError::from)?;
-            let balance = view.controller.balance();
-            self.markers.clear();
-            let cp = balance.capture_point;
-            self.markers.push(Marker::Sphere { position: [cp.x, cp.y, 0.02], radius: 0.025, rgba: [0.9, 0.1, 0.1, 1.0] });
-            let com = balance.com;
-            self.markers.push(Marker::Sphere { position: [com.x, com.y, 0.02], radius: 0.02, rgba: [0.1, 0.3, 0.95, 1.0] });
-            polygon_outline(&balance.support_polygon, 0.006, 0.005, [0.1, 0.8, 0.2, 1.0], &mut self.markers);
-            polygon_outline(&balance.extended_polygon, 0.004, 0.003, [0.95, 0.8, 0.1, 1.0], &mut self.markers);
-            self.renderer.set_free_camera([com.x, com.y, 0.7], 2.5, 145.0, -15.0);
-            self.renderer.render(&mut self.data, &self.markers, &mut self.rgb)?;
-            let (w, h) = (self.renderer.width(), self.renderer.height());
-            if let Some(video) = self.video.as_mut() {
-                video.write_frame(&self.rgb)?;
-            }
-            if let Some(folder) = &self.frames_folder {
-                write_png(&folder.join(format!("frame_{:05}.png", self.frames)), w, h, &self.rgb)?;
-            }
-            Ok(())
-        })();
+        let result = self.render(view);
         self.render_time += start.elapsed();
         self.frames += 1;
         if let Err(e) = result {
             self.error = Some(e);
         }
+    }
+
+    fn render(&mut self, view: &TickView) -> Result<(), ExperimentError> {
+        let model = &view.simulation.robot().model;
+        if self.renderer.is_none() {
+            let renderer = OffscreenRenderer::new(model, self.width, self.height)?;
+            self.renderer = Some((renderer, Data::new(model).map_err(RenderError::from)?));
+        }
+        let Some((renderer, data)) = self.renderer.as_mut() else { return Ok(()) };
+        data.copy_from(view.simulation.data()).map_err(RenderError::from)?;
+        let balance = view.controller.balance();
+        self.markers.clear();
+        let cp = balance.capture_point;
+        self.markers.push(Marker::Sphere { position: [cp.x, cp.y, 0.02], radius: 0.025, rgba: [0.9, 0.1, 0.1, 1.0] });
+        let com = balance.com;
+        self.markers.push(Marker::Sphere { position: [com.x, com.y, 0.02], radius: 0.02, rgba: [0.1, 0.3, 0.95, 1.0] });
+        polygon_outline(&balance.support_polygon, 0.006, 0.005, [0.1, 0.8, 0.2, 1.0], &mut self.markers);
+        polygon_outline(&balance.extended_polygon, 0.004, 0.003, [0.95, 0.8, 0.1, 1.0], &mut self.markers);
+        self.markers.extend_from_slice(view.markers);
+        renderer.set_free_camera([com.x, com.y, 0.7], 2.5, 145.0, -15.0);
+        renderer.render(data, &self.markers, &mut self.rgb)?;
+        if let Some(video) = self.video.as_mut() {
+            video.write_frame(&self.rgb)?;
+        }
+        if let Some(folder) = &self.frames_folder {
+            write_png(&folder.join(format!("frame_{:05}.png", self.frames)), self.width, self.height, &self.rgb)?;
+        }
+        Ok(())
     }
 }
 
@@ -135,15 +146,15 @@ fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> ExperimentError + '_ 
 }
 
 impl Filming {
-    /// Starts filming when the outputs ask for it: the renderer, and the
-    /// video or the frames folder (added to `files`).
-    fn start(robot: &Robot, outputs: &Outputs, mode: &str, files: &mut Vec<PathBuf>) -> Result<Option<Filming>, ExperimentError> {
+    /// Starts filming when the outputs ask for it: the video or the frames
+    /// folder (`<name>.mp4`, `frames_<mode>/`, added to `files`).
+    fn start(outputs: &Outputs, name: &str, mode: &str, files: &mut Vec<PathBuf>) -> Result<Option<Filming>, ExperimentError> {
         if outputs.film == Film::None {
             return Ok(None);
         }
-        let renderer = OffscreenRenderer::new(&robot.model, outputs.width, outputs.height)?;
+        crate::sim::render::offscreen_available()?;
         let (video, frames_folder) = if outputs.film == Film::Video {
-            let path = outputs.folder.join(format!("reach_{mode}.mp4"));
+            let path = outputs.folder.join(format!("{name}.mp4"));
             files.push(path.clone());
             (Some(VideoWriter::create(&path, outputs.width, outputs.height, outputs.fps)?), None)
         } else {
@@ -153,8 +164,9 @@ impl Filming {
             (None, Some(folder))
         };
         Ok(Some(Filming {
-            renderer,
-            data: Data::new(&robot.model).map_err(RenderError::from)?,
+            renderer: None,
+            width: outputs.width,
+            height: outputs.height,
             rgb: Vec::new(),
             video,
             frames_folder,
@@ -177,6 +189,71 @@ impl Filming {
             video.finish()?;
         }
         Ok((self.frames, render_time))
+    }
+}
+
+/// Everything a run's observer keeps: the log rows, the tick times, the
+/// film. Shared by the reach and the push runs.
+pub struct Recorder {
+    rows: Vec<LogRow>,
+    tick_times: Vec<Duration>,
+    level_names: Vec<String>,
+    filming: Option<Filming>,
+    log_every: u64,
+    ticks: u64,
+    /// Files written so far.
+    pub files: Vec<PathBuf>,
+}
+
+/// What a recorder made.
+pub struct Recording {
+    pub rows: Vec<LogRow>,
+    pub files: Vec<PathBuf>,
+    pub frames: u64,
+    pub render_time_per_frame: Option<Duration>,
+    pub median_tick: Duration,
+}
+
+impl Recorder {
+    /// A recorder for the outputs; `name` names the video (`<name>.mp4`),
+    /// `mode` the frames folder.
+    pub fn start(outputs: &Outputs, name: &str, mode: &str) -> Result<Recorder, ExperimentError> {
+        std::fs::create_dir_all(&outputs.folder).map_err(io_error(&outputs.folder))?;
+        let mut files = Vec::new();
+        let filming = Filming::start(outputs, name, mode, &mut files)?;
+        Ok(Recorder { rows: Vec::new(), tick_times: Vec::new(), level_names: Vec::new(), filming, log_every: u64::from(outputs.log_every.max(1)), ticks: 0, files })
+    }
+
+    /// Records one tick.
+    pub fn record(&mut self, view: &TickView) {
+        if self.ticks.is_multiple_of(self.log_every) {
+            self.rows.push(LogRow::from_view(view));
+        }
+        if self.level_names.is_empty() {
+            self.level_names = view.controller.level_names().to_vec();
+        }
+        self.tick_times.push(view.controller.timings().total);
+        self.ticks += 1;
+        if let Some(f) = self.filming.as_mut() {
+            f.frame(view);
+        }
+    }
+
+    /// Closes the film and writes the CSV (`<name>.csv`) when asked.
+    pub fn finish(self, outputs: &Outputs, name: &str) -> Result<Recording, ExperimentError> {
+        let Recorder { rows, mut tick_times, level_names, filming, mut files, .. } = self;
+        let (frames, render_time_per_frame) = match filming {
+            Some(f) => f.finish()?,
+            None => (0, None),
+        };
+        if outputs.csv {
+            let path = outputs.folder.join(format!("{name}.csv"));
+            write_csv(&path, &rows, &level_names).map_err(io_error(&path))?;
+            files.push(path);
+        }
+        tick_times.sort();
+        let median_tick = tick_times.get(tick_times.len() / 2).copied().unwrap_or_default();
+        Ok(Recording { rows, files, frames, render_time_per_frame, median_tick })
     }
 }
 
@@ -208,45 +285,27 @@ pub fn run_reach_experiment(
     mut progress: impl FnMut(f64),
 ) -> Result<ExperimentReport, ExperimentError> {
     let wall = Instant::now();
-    std::fs::create_dir_all(&outputs.folder).map_err(io_error(&outputs.folder))?;
     let mode = settings.mode.name();
-    let mut files = Vec::new();
-    let mut filming = Filming::start(robot, outputs, mode, &mut files)?;
-
-    let mut rows = Vec::new();
-    let mut tick_times = Vec::new();
+    let name = format!("reach_{mode}");
+    let mut recorder = Recorder::start(outputs, &name, mode)?;
     let mut tick = 0u64;
-    let mut level_names = Vec::new();
     let report = run_reach(robot, settings, |view| {
-        if tick.is_multiple_of(u64::from(outputs.log_every.max(1))) {
-            rows.push(LogRow::from_view(view));
-        }
-        if level_names.is_empty() {
-            level_names = view.controller.level_names().to_vec();
-        }
-        tick_times.push(view.controller.timings().total);
+        recorder.record(view);
         if tick.is_multiple_of(10) {
             progress(view.time);
         }
         tick += 1;
-        if let Some(f) = filming.as_mut() {
-            f.frame(view);
-        }
     })?;
-
-    let (frames, render_time) = match filming {
-        Some(f) => f.finish()?,
-        None => (0, None),
-    };
-    if outputs.csv {
-        let path = outputs.folder.join(format!("reach_{mode}.csv"));
-        write_csv(&path, &rows, &level_names).map_err(io_error(&path))?;
-        files.push(path);
+    let mut recording = recorder.finish(outputs, &name)?;
+    if outputs.plots && !recording.rows.is_empty() {
+        write_plots(&recording.rows, &report, &outputs.folder, mode, &mut recording.files)?;
     }
-    if outputs.plots && !rows.is_empty() {
-        write_plots(&rows, &report, &outputs.folder, mode, &mut files)?;
-    }
-    tick_times.sort();
-    let median_tick = tick_times.get(tick_times.len() / 2).copied().unwrap_or_default();
-    Ok(ExperimentReport { report, files, render_time_per_frame: render_time, frames, wall_time: wall.elapsed(), median_tick })
+    Ok(ExperimentReport {
+        report,
+        files: recording.files,
+        render_time_per_frame: recording.render_time_per_frame,
+        frames: recording.frames,
+        wall_time: wall.elapsed(),
+        median_tick: recording.median_tick,
+    })
 }

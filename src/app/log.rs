@@ -40,6 +40,8 @@ pub struct LogRow {
     pub outcome: TickOutcome,
     /// Status of each HQP level (hard first).
     pub level_status: Vec<LevelStatus>,
+    /// External force on the robot (a push), world x and y, N.
+    pub push_force: Vector2<f64>,
     /// Whole controller tick, s.
     pub tick_time: f64,
     /// HQP solve alone, s.
@@ -77,6 +79,7 @@ impl LogRow {
             hand: view.hand_position,
             outcome: controller.outcome(),
             level_status: controller.hqp().reports().iter().map(|r| r.status).collect(),
+            push_force: view.push_force.xy(),
             tick_time: timings.total.as_secs_f64(),
             solve_time: timings.solve.as_secs_f64(),
         }
@@ -112,7 +115,7 @@ pub fn write_csv(path: &Path, rows: &[LogRow], level_names: &[String]) -> std::i
         "support_x_min_m", "support_x_max_m", "support_y_min_m", "support_y_max_m", "extended_x_min_m", "extended_x_max_m",
         "extended_y_min_m", "extended_y_max_m", "sole0_x_m", "sole0_y_m", "sole0_z_m", "sole1_x_m", "sole1_y_m", "sole1_z_m",
         "sole0_front_x_m", "sole1_front_x_m", "sole0_contact", "sole1_contact", "step_phase", "swing_sole", "hand_x_m",
-        "hand_y_m", "hand_z_m", "hand_error_m", "outcome", "tick_time_us", "solve_time_us",
+        "hand_y_m", "hand_z_m", "hand_error_m", "push_force_x_N", "push_force_y_N", "outcome", "tick_time_us", "solve_time_us",
     ]
     .into_iter()
     .map(String::from)
@@ -134,6 +137,9 @@ pub fn write_csv(path: &Path, rows: &[LogRow], level_names: &[String]) -> std::i
         fields.push(swing.to_string());
         for v in [r.hand.x, r.hand.y, r.hand.z, r.hand_error] {
             fields.push(format!("{v:.6}"));
+        }
+        for v in [r.push_force.x, r.push_force.y] {
+            fields.push(format!("{v:.3}"));
         }
         fields.push(outcome_name(r.outcome));
         fields.push(format!("{:.1}", r.tick_time * 1e6));

@@ -3,11 +3,13 @@
 //! `app` cargo feature.
 
 pub mod batch;
+pub mod cli;
 pub mod experiment;
 pub mod log;
 pub mod plot;
 pub mod push;
 pub mod push_map;
+pub mod push_outputs;
 pub mod scenario;
 pub mod soak;
 pub mod summary;

@@ -108,8 +108,13 @@ pub struct TickView<'a> {
     pub time: f64,
     pub simulation: &'a Simulation,
     pub controller: &'a Controller,
+    /// The hand's goal: the ball of a reach, the held point of a push run, m.
     pub ball: Vector3<f64>,
     pub hand_position: Vector3<f64>,
+    /// External force on the robot this tick (a push), world, N.
+    pub push_force: Vector3<f64>,
+    /// What else the video draws this tick (a push's arrow).
+    pub markers: &'a [crate::sim::render::Marker],
 }
 
 /// Runs the reaching experiment; `observe` sees every tick.
@@ -184,7 +189,7 @@ pub fn run_reach(
         if distance < 0.02 && timeline.hand_within_2cm.is_none() {
             timeline.hand_within_2cm = Some(time);
         }
-        observe(&TickView { time, simulation: &simulation, controller: &controller, ball, hand_position });
+        observe(&TickView { time, simulation: &simulation, controller: &controller, ball, hand_position, push_force: Vector3::zeros(), markers: &[] });
     }
     let balance = controller.balance();
     let hand_position = Vector3::from(simulation.data().site_position(hand_site));

@@ -116,7 +116,7 @@ impl SoakReport {
     /// survive), if it fell.
     pub fn fatal_push(&self) -> Option<&Push> {
         let fall = self.report.fall()?.time;
-        self.pushes.iter().filter(|p| p.start <= fall).last()
+        self.pushes.iter().rev().find(|p| p.start <= fall)
     }
 }
 

@@ -128,7 +128,7 @@ impl ForwardData {
         };
         let series = |f: &dyn Fn(&LogRow) -> f64| finite_runs(rows.iter().map(|r| (r.time, f(r))));
         let edge = &axis.edge;
-        let extended_label = if d == Vector2::x() { format!("extended polygon {edge}") } else { format!("extended polygon (bounding box) {edge}") };
+        let extended_label = if d == Vector2::x() { format!("extended polygon {edge}") } else { format!("extended box {edge}") };
         let coordinate = if d == Vector2::x() { "x".to_string() } else { "along the axis".to_string() };
         let curves = vec![
             Curve { label: format!("support polygon {edge}"), sample: Sample::Line { color: SUPPORT_COLOR, width: 6 }, runs: series(&support_edge) },
