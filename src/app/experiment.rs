@@ -23,6 +23,9 @@ pub enum Film {
     Frames,
 }
 
+/// The video camera's default azimuth, degrees.
+pub const DEFAULT_CAMERA_AZIMUTH: f64 = 145.0;
+
 /// What to write, and where.
 #[derive(Clone, Debug)]
 pub struct Outputs {
@@ -35,11 +38,24 @@ pub struct Outputs {
     pub height: u32,
     /// Log one tick in this many.
     pub log_every: u32,
+    /// Direction the video's camera looks toward, degrees from +x
+    /// counter-clockwise (145: from ahead and to the right of the robot).
+    pub camera_azimuth_deg: f64,
 }
 
 impl Default for Outputs {
     fn default() -> Self {
-        Outputs { folder: PathBuf::from("out"), csv: true, plots: true, film: Film::Video, fps: 30, width: 640, height: 480, log_every: 1 }
+        Outputs {
+            folder: PathBuf::from("out"),
+            csv: true,
+            plots: true,
+            film: Film::Video,
+            fps: 30,
+            width: 640,
+            height: 480,
+            log_every: 1,
+            camera_azimuth_deg: DEFAULT_CAMERA_AZIMUTH,
+        }
     }
 }
 
@@ -78,6 +94,7 @@ struct Filming {
     renderer: Option<(OffscreenRenderer, Data)>,
     width: u32,
     height: u32,
+    azimuth: f64,
     rgb: Vec<u8>,
     video: Option<VideoWriter>,
     frames_folder: Option<PathBuf>,
@@ -129,7 +146,7 @@ impl Filming {
         polygon_outline(&balance.support_polygon, 0.006, 0.005, [0.1, 0.8, 0.2, 1.0], &mut self.markers);
         polygon_outline(&balance.extended_polygon, 0.004, 0.003, [0.95, 0.8, 0.1, 1.0], &mut self.markers);
         self.markers.extend_from_slice(view.markers);
-        renderer.set_free_camera([com.x, com.y, 0.7], 2.5, 145.0, -15.0);
+        renderer.set_free_camera([com.x, com.y, 0.7], 2.5, self.azimuth, -15.0);
         renderer.render(data, &self.markers, &mut self.rgb)?;
         if let Some(video) = self.video.as_mut() {
             video.write_frame(&self.rgb)?;
@@ -167,6 +184,7 @@ impl Filming {
             renderer: None,
             width: outputs.width,
             height: outputs.height,
+            azimuth: outputs.camera_azimuth_deg,
             rgb: Vec::new(),
             video,
             frames_folder,

@@ -238,6 +238,8 @@ pub struct PushTick<'a> {
 pub fn run_push(robot: &Arc<Robot>, settings: &PushSettings, mut observe: impl FnMut(&PushTick)) -> Result<PushReport, PushError> {
     let body = settings.validate(robot)?;
     let mut simulation = Simulation::with_variant(robot, &settings.plant)?;
+    // The reach's target ball (a mocap body, not touching anything) out of sight.
+    crate::app::scenario::place_ball(&mut simulation, Vector3::new(0.0, 0.0, -5.0));
     let mut controller = Controller::new(robot, settings.stack(robot)?, &simulation.measurement())?;
     let dt = robot.model.timestep();
     let total = (settings.duration / dt).round() as u64;

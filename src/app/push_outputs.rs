@@ -50,12 +50,14 @@ fn arrow(point: Vector3<f64>, force: Vector3<f64>, out: &mut Vec<Marker>) {
     }
     let along = force / magnitude;
     let length = (magnitude * 1e-3).clamp(0.2, 0.8);
-    let tail = point - along * length;
+    // The tip stops short of the body's centre of mass, at its surface or so.
+    let tip = point - along * 0.15;
+    let tail = tip - along * length;
     let rgba = [1.0, 0.35, 0.0, 1.0];
-    out.push(Marker::Segment { from: tail.into(), to: point.into(), width: 0.015, rgba });
-    let side = Vector3::new(-along.y, along.x, 0.0) * 0.06;
+    out.push(Marker::Segment { from: tail.into(), to: tip.into(), width: 0.02, rgba });
+    let side = Vector3::new(-along.y, along.x, 0.0) * 0.07;
     for s in [side, -side] {
-        out.push(Marker::Segment { from: (point - along * 0.1 + s).into(), to: point.into(), width: 0.012, rgba });
+        out.push(Marker::Segment { from: (tip - along * 0.12 + s).into(), to: tip.into(), width: 0.015, rgba });
     }
 }
 
@@ -71,6 +73,11 @@ pub fn run_push_experiment(
     settings.validate(robot)?;
     let mode = settings.mode.name();
     let name = format!("push_{mode}");
+    // The camera looks across the first push, so that its arrow and the
+    // step are seen from the side.
+    let first = settings.pushes.iter().min_by(|a, b| a.start.total_cmp(&b.start));
+    let azimuth = first.map_or(outputs.camera_azimuth_deg, |p| p.direction_deg + 90.0);
+    let outputs = &Outputs { camera_azimuth_deg: azimuth, ..outputs.clone() };
     let mut recorder = Recorder::start(outputs, &name, mode)?;
     let hand = robot.hands.first().map(|h| h.site);
     let mut hand_start: Option<Vector3<f64>> = None;
@@ -96,7 +103,6 @@ pub fn run_push_experiment(
     })?;
     let mut recording = recorder.finish(outputs, &name)?;
     if outputs.plots && !recording.rows.is_empty() {
-        let first = settings.pushes.iter().min_by(|a, b| a.start.total_cmp(&b.start));
         let angle = first.map_or(0.0, |p| p.direction_deg);
         let axis = MotionAxis { direction: direction(angle), description: format!("position along the push, {angle}° (m)"), edge: "edge".into() };
         let (png, svg) = (outputs.folder.join(format!("motion_{mode}.png")), outputs.folder.join(format!("motion_{mode}.svg")));

@@ -211,7 +211,7 @@ pub fn run_reach(
 }
 
 /// Moves the target ball (the model's `target` mocap body), when the model has one.
-fn place_ball(simulation: &mut Simulation, ball: Vector3<f64>) {
+pub(crate) fn place_ball(simulation: &mut Simulation, ball: Vector3<f64>) {
     let model = Arc::clone(&simulation.robot().model);
     if let Ok(body) = model.body("target") {
         if let Some(index) = model.body_mocap_index(body) {

@@ -177,6 +177,6 @@ impl OutputArgs {
         if film == Film::Video {
             crate::app::video::ffmpeg_available()?;
         }
-        Ok(Outputs { folder: self.out.clone(), csv: true, plots: !self.no_plots, film, fps: self.fps, width: self.size.0, height: self.size.1, log_every: self.log_every })
+        Ok(Outputs { folder: self.out.clone(), csv: true, plots: !self.no_plots, film, fps: self.fps, width: self.size.0, height: self.size.1, log_every: self.log_every, camera_azimuth_deg: crate::app::experiment::DEFAULT_CAMERA_AZIMUTH })
     }
 }
