@@ -40,6 +40,12 @@ impl Push {
         Vector3::new(c, s, 0.0) * (self.impulse / self.duration)
     }
 
+    /// Whether the force acts over tick `tick` of period `dt` (s).
+    pub fn acts_at(&self, tick: u64, dt: f64) -> bool {
+        let (first, end) = self.ticks(dt);
+        (first..end).contains(&tick)
+    }
+
     /// The tick range [first, end) the force acts over, for a control period `dt` (s).
     fn ticks(&self, dt: f64) -> (u64, u64) {
         let first = (self.start / dt).round() as u64;
@@ -247,7 +253,7 @@ pub fn run_push(robot: &Arc<Robot>, settings: &PushSettings, mut observe: impl F
     let hands = HandAnchors::new(robot, &simulation, &controller);
     let mut end = RunEnd::Completed;
     for tick in 0..total {
-        let force = settings.pushes.iter().filter(|p| (p.ticks(dt).0..p.ticks(dt).1).contains(&tick)).map(Push::force).sum();
+        let force = settings.pushes.iter().filter(|p| p.acts_at(tick, dt)).map(Push::force).sum();
         apply_force(&mut simulation, body, force);
         watch.pushes_at(tick, simulation.data().time());
         match simulation.tick(&mut controller) {
@@ -271,7 +277,9 @@ pub fn run_push(robot: &Arc<Robot>, settings: &PushSettings, mut observe: impl F
     Ok(watch.report(settings, end, &simulation, &controller))
 }
 
-fn apply_force(simulation: &mut Simulation, body: BodyId, force: Vector3<f64>) {
+/// Sets the plant's external forces: `force` (world, N) on `body`'s centre
+/// of mass, nothing elsewhere.
+pub(crate) fn apply_force(simulation: &mut Simulation, body: BodyId, force: Vector3<f64>) {
     let wrenches = simulation.data_mut().xfrc_applied_mut();
     wrenches.fill(0.0);
     // xfrc_applied holds (force, torque) per body, world frame, at the body's CoM.

@@ -230,7 +230,8 @@ pub fn describe_plant(settings: &PushSettings) -> String {
         parts.push(format!("noise σ {} rad, {} rad/s, {} N (seed {})", n.joint_position, n.joint_velocity, n.force, plant.seed));
     }
     if plant.delay_ticks > 0 {
-        parts.push(format!("measurements {} ticks late", plant.delay_ticks));
+        let ticks = if plant.delay_ticks == 1 { "1 tick".to_string() } else { format!("{} ticks", plant.delay_ticks) };
+        parts.push(format!("measurements {ticks} late"));
     }
     parts.join("; ")
 }

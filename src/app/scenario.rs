@@ -12,6 +12,7 @@ use crate::sim::SimError;
 pub use crate::stacks::{default_ball, Mode, StackTuning};
 use crate::stacks;
 use crate::stepping::StepEvent;
+use crate::app::push::{apply_force, Push};
 
 /// Settings of one reaching run.
 #[derive(Clone, Debug)]
@@ -28,11 +29,21 @@ pub struct ReachSettings {
     /// Base controller settings (hard level, solver, polygons, stepping
     /// timing); when they hold no task levels the mode's stack is used.
     pub controller: Option<ControllerSettings>,
+    /// Pushes on the trunk body during the reach (none by default).
+    pub pushes: Vec<Push>,
 }
 
 impl Default for ReachSettings {
     fn default() -> Self {
-        ReachSettings { mode: Mode::CpStep, hand: "right".into(), ball: None, duration: 5.0, tuning: StackTuning::default(), controller: None }
+        ReachSettings {
+            mode: Mode::CpStep,
+            hand: "right".into(),
+            ball: None,
+            duration: 5.0,
+            tuning: StackTuning::default(),
+            controller: None,
+            pushes: Vec::new(),
+        }
     }
 }
 
@@ -144,7 +155,10 @@ pub fn run_reach(
     let mut seen_events = 0;
     let cp_task_polygon = settings.mode.capture_point_polygon();
     let mut end = RunEnd::Completed;
-    for _ in 0..steps {
+    let trunk = robot.trunk;
+    for tick in 0..steps {
+        let push_force = settings.pushes.iter().filter(|p| p.acts_at(tick, dt)).map(Push::force).sum();
+        apply_force(&mut simulation, trunk, push_force);
         match simulation.tick(&mut controller) {
             Ok(None) => {}
             Ok(Some(fall)) => {
@@ -189,7 +203,7 @@ pub fn run_reach(
         if distance < 0.02 && timeline.hand_within_2cm.is_none() {
             timeline.hand_within_2cm = Some(time);
         }
-        observe(&TickView { time, simulation: &simulation, controller: &controller, ball, hand_position, push_force: Vector3::zeros(), markers: &[] });
+        observe(&TickView { time, simulation: &simulation, controller: &controller, ball, hand_position, push_force, markers: &[] });
     }
     let balance = controller.balance();
     let hand_position = Vector3::from(simulation.data().site_position(hand_site));

@@ -99,7 +99,7 @@ pub fn reach(robot_file: &Path, args: ReachArgs) -> Outcome {
     }
     let controller = config.as_deref().map(ControllerSettings::from_file).transpose()?;
     let tuning = StackTuning { step_height, ..StackTuning::default() };
-    let settings = ReachSettings { mode: mode.into(), hand, ball, duration, tuning, controller };
+    let settings = ReachSettings { mode: mode.into(), hand, ball, duration, tuning, controller, pushes: Vec::new() };
     // Validates the stack the run will use.
     let check_ball = ball.unwrap_or_else(|| Vector3::new(1.0, 0.0, 1.0));
     settings.stack(&robot, check_ball).validate(&robot)?;
