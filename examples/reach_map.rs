@@ -5,19 +5,23 @@
 //! ```text
 //! cargo run --release --example reach_map                 # x = 0.75 … 1.25 m
 //! cargo run --release --example reach_map -- 0.95 1.1     # chosen x values, m
+//! cargo run --release --example reach_map -- --jobs 1     # one worker thread
+//! cargo run --release --example reach_map -- --shard 0/4  # slice 0 of 4 (0-based)
 //! ```
 //!
 //! A ball counts as reached when the robot stays up, the hand ends within
 //! 2 cm of it and the CoM has come to rest (< 2 cm/s) at the end of an 8 s
 //! run, the issue's criteria.
-//! Runs are spread over the machine's cores.
+//! Runs are spread over the machine's cores by the app's batch machinery
+//! (rayon; `--jobs` caps the threads, `--shard I/N` runs one slice).
 
 use std::error::Error;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use nalgebra::Vector3;
-use stepstack::robot::Robot;
+use stepstack::app::batch::{run_batch, BatchSettings, Shard};
 use stepstack::app::scenario::{run_reach, Mode, ReachReport, ReachSettings};
+use stepstack::robot::Robot;
 
 /// Simulated time of each run, s: longer than the CLI's 5 s so that reaches
 /// of three or four steps can finish.
@@ -27,9 +31,26 @@ const DURATION: f64 = 8.0;
 const LATERAL: [f64; 5] = [-0.6, -0.3, 0.0, 0.3, 0.6];
 const HEIGHT: [f64; 3] = [0.8, 1.0, 1.2];
 
+/// The x values (m) and the batch settings from the command line.
+fn arguments() -> Result<(Vec<f64>, BatchSettings), Box<dyn Error>> {
+    let mut ahead = Vec::new();
+    let mut batch = BatchSettings::default();
+    let mut args = std::env::args().skip(1);
+    while let Some(arg) = args.next() {
+        match arg.as_str() {
+            "--jobs" => batch.jobs = Some(args.next().ok_or("--jobs needs a number")?.parse()?),
+            "--shard" => batch.shard = args.next().ok_or("--shard needs I/N")?.parse::<Shard>()?,
+            x => ahead.push(x.parse::<f64>().map_err(|_| format!("{x:?} is neither a flag nor an x value in metres"))?),
+        }
+    }
+    if ahead.is_empty() {
+        ahead = vec![0.75, 0.9, 0.95, 1.05, 1.1, 1.25];
+    }
+    Ok((ahead, batch))
+}
+
 fn main() -> Result<(), Box<dyn Error>> {
-    let ahead: Vec<f64> = std::env::args().skip(1).map(|a| a.parse::<f64>()).collect::<Result<_, _>>()?;
-    let ahead = if ahead.is_empty() { vec![0.75, 0.9, 0.95, 1.05, 1.1, 1.25] } else { ahead };
+    let (ahead, batch) = arguments()?;
     let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("mjcf/hrp2_like.toml");
     let robot = Arc::new(Robot::from_description_file(file)?);
 
@@ -43,28 +64,16 @@ fn main() -> Result<(), Box<dyn Error>> {
             }
         }
     }
-    let queue = Arc::new(Mutex::new(balls.iter().copied().enumerate().collect::<Vec<_>>()));
-    let results = Arc::new(Mutex::new(Vec::new()));
-    let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let handles: Vec<_> = (0..workers)
-        .map(|_| {
-            let (queue, results, robot) = (Arc::clone(&queue), Arc::clone(&results), Arc::clone(&robot));
-            std::thread::spawn(move || loop {
-                let next = queue.lock().map(|mut q| q.pop()).unwrap_or(None);
-                let Some((index, (hand, ball))) = next else { break };
-                let settings = ReachSettings { mode: Mode::CpStep, hand: hand.into(), ball: Some(ball), duration: DURATION, ..Default::default() };
-                let report = run_reach(&robot, &settings, |_| {}).map_err(|e| e.to_string());
-                if let Ok(mut results) = results.lock() {
-                    results.push((index, report));
-                }
-            })
-        })
-        .collect();
-    for handle in handles {
-        handle.join().map_err(|_| "a worker thread panicked")?;
-    }
-    let mut results = std::mem::take(&mut *results.lock().map_err(|_| "results lock poisoned")?);
-    results.sort_by_key(|(index, _)| *index);
+    let wall = std::time::Instant::now();
+    let results = run_batch(
+        &balls,
+        &batch,
+        |_, &(hand, ball)| {
+            let settings = ReachSettings { mode: Mode::CpStep, hand: hand.into(), ball: Some(ball), duration: DURATION, ..Default::default() };
+            run_reach(&robot, &settings, |_| {}).map_err(|e| e.to_string())
+        },
+        |_, _| {},
+    )?;
 
     // By number of steps taken: [reached, stood but missed, fell].
     let mut by_steps = [[0usize; 3]; 4];
@@ -97,6 +106,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         println!("{label:>5}  {reached:>7}  {missed:>14}  {fell:>4}");
     }
     println!("\nof the reached: {cp_outside} with the CP 1 cm or more outside its polygon, {with_fallbacks} with fallback ticks");
+    println!("slice {} on {} threads, wall time {:.0} s", batch.shard, stepstack::app::batch::thread_count(&batch), wall.elapsed().as_secs_f64());
     Ok(())
 }
 
