@@ -17,6 +17,7 @@
 //! "height" is the sole's z minus the stance sole's z ("ground z", a flat
 //! horizontal ground as in the paper).
 
+mod capture_bound;
 mod geometry;
 mod recenter;
 mod settings;
@@ -24,6 +25,7 @@ mod settings;
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
+pub use capture_bound::CaptureModel;
 pub use geometry::{landing_region, landing_turn, side_of, LANDING_REGION_VERTICES, SWING_CHOICE_TOLERANCE, TURN_CONE};
 pub use recenter::{CapturePointHold, RecenterSettings};
 pub use settings::{SteppingError, SteppingSettings};
