@@ -11,7 +11,7 @@ use crate::stepping::CapturePointHold;
 
 /// Half the side of the square around the middle of the feet that ξ is
 /// brought into when the robot recentres, m.
-pub const CENTRE_HALF_SIDE: f64 = 0.005;
+pub(crate) const CENTRE_HALF_SIDE: f64 = 0.005;
 
 /// How far the extended polygon reaches past the support polygon's corners
 /// (forward, backward and to each side, in world axes), m; or, with
@@ -221,7 +221,7 @@ impl SupportRegions {
     }
 
     /// Holds ξ over a sole (its footprint shrunk by the margin) or between
-    /// the feet (a square of half side [`CENTRE_HALF_SIDE`] around the middle
+    /// the feet (a square of half side `CENTRE_HALF_SIDE`, 5 mm, around the middle
     /// of the two footprints), or releases it (`None`). A degenerate
     /// polygon releases it.
     pub fn set_hold(&mut self, hold: Option<CapturePointHold>) {
