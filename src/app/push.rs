@@ -203,8 +203,10 @@ pub struct PushReport {
     /// Pushes after which the robot did not fall before the next one started
     /// (or, for the last, before the end).
     pub pushes_survived: usize,
-    /// Largest distance ξ was outside the polygon its task was given, over
-    /// the solved ticks, m (0 when always inside).
+    /// Largest distance ξ was outside the polygon its task was given as a
+    /// bound (the support, extended, landing or settling polygon; not where
+    /// the return to the nominal stance holds it, which is a goal), over the
+    /// solved ticks, m (0 when always inside).
     pub worst_capture_point_excursion: f64,
     /// Ticks that used the fallback torque.
     pub fallback_ticks: u64,
