@@ -317,7 +317,8 @@ impl Watch {
         }
     }
 
-    /// Returns whether the robot has just come to rest or recentred.
+    /// Returns whether the held hands are to be re-anchored: the robot has
+    /// just touched down, come to rest or recentred.
     fn tick(&mut self, controller: &Controller, time: f64, pushing: bool) -> bool {
         let balance = controller.balance();
         let support_distance = balance.support_polygon.signed_distance(balance.capture_point);
@@ -330,7 +331,7 @@ impl Watch {
                 self.worst_excursion = self.worst_excursion.max(balance.capture_point_polygon(choice).signed_distance(balance.capture_point));
             }
         }
-        let recentred = self.read_steps(controller);
+        let anchor = self.read_steps(controller);
         let speed = balance.com_velocity.xy().norm();
         let idle = controller.stepping().is_none_or(|m| m.swing_sole().is_none());
         if self.disturbed && double && idle && speed < REST_SPEED && support_distance < 0.0 && !pushing {
@@ -338,7 +339,7 @@ impl Watch {
             self.disturbed = false;
             return true;
         }
-        recentred
+        anchor
     }
 
     /// Whether ξ already left the support since the last push started.
@@ -354,10 +355,10 @@ impl Watch {
     }
 
     /// Reads the stepping machine's new events; returns whether one of them
-    /// is a return to the nominal stance.
+    /// is a touchdown or a return to the nominal stance (the stance changed).
     fn read_steps(&mut self, controller: &Controller) -> bool {
         let Some(machine) = controller.stepping() else { return false };
-        let mut recentred = false;
+        let mut anchor = false;
         let log = machine.events();
         let total = machine.events_dropped() + log.len() as u64;
         let new = (total - self.step_events_seen).min(log.len() as u64) as usize;
@@ -367,11 +368,14 @@ impl Watch {
                     self.events.push(PushEvent::LiftOff { time, sole });
                     self.disturbed = true;
                 }
-                StepEvent::Touchdown { time, sole, .. } => self.events.push(PushEvent::Touchdown { time, sole }),
+                StepEvent::Touchdown { time, sole, .. } => {
+                    self.events.push(PushEvent::Touchdown { time, sole });
+                    anchor = true;
+                }
                 StepEvent::RecenterStarted { time, sole, .. } => self.events.push(PushEvent::RecenterStarted { time, sole }),
                 StepEvent::Recentered { time } => {
                     self.events.push(PushEvent::Recentered { time });
-                    recentred = true;
+                    anchor = true;
                 }
                 StepEvent::CapturePointLeftSupport { time, .. } if !self.left_support_since_push() => {
                     self.events.push(PushEvent::CapturePointLeftSupport { time })
@@ -380,7 +384,7 @@ impl Watch {
             }
         }
         self.step_events_seen = total;
-        recentred
+        anchor
     }
 
     fn report(self, settings: &PushSettings, end: RunEnd, simulation: &Simulation, controller: &Controller) -> PushReport {
@@ -415,11 +419,11 @@ impl Watch {
 }
 
 /// The hands' held points in the frame of the feet (the middle of the sole
-/// frames, their mean heading) at the start: once the robot has come to rest
-/// after a push and after it steps back to its nominal stance, the hands are
-/// held there again, in the new frame of the feet, so that a robot that
-/// stepped half a metre does not keep its arms stretched back to where it
-/// stood (the hand tasks, above the CoM damping, would pull it back).
+/// frames, their mean heading) at the start: at each touchdown, once the
+/// robot has come to rest and when it is back in its nominal stance, the
+/// hands are held there again, in the new frame of the feet. Held at world
+/// points, the hands of a robot that stepped stay stretched back to where it
+/// stood, and their tasks (above the CoM damping) walk it back there.
 struct HandAnchors {
     /// (hand name, position in the feet's frame, m).
     offsets: Vec<(String, Vector3<f64>)>,

@@ -64,7 +64,7 @@ pub struct SteppingSettings {
     /// straight.
     pub turn_dead_band: f64,
     /// A swing sole still below step height this long after lift-off is
-    /// sent down anyway, s (0.3, about three times a lift here): a leg that
+    /// sent down anyway, s (0.5, about five times a lift here): a leg that
     /// cannot lift in time lands where it can instead of holding the
     /// machine in its lift phase.
     pub max_lift_time: f64,
@@ -87,7 +87,7 @@ impl Default for SteppingSettings {
             capture_horizon: 0.2,
             max_step_turn: 0.5,
             turn_dead_band: 0.35,
-            max_lift_time: 0.3,
+            max_lift_time: 0.5,
             recenter: None,
         }
     }
