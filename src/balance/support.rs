@@ -238,11 +238,6 @@ impl SupportRegions {
         });
     }
 
-    /// Where ξ is held while the robot recentres, if it is.
-    pub fn hold(&self) -> Option<&ConvexPolygon> {
-        self.hold.as_ref()
-    }
-
     /// The polygon balance tasks asking for the extended polygon get: the
     /// hold while the robot recentres, the shrunk support polygon while
     /// settling, the landing polygon while a foot swings, otherwise the
