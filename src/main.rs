@@ -216,11 +216,10 @@ fn run(cli: Cli) -> Result<ExitCode, String> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Import { urdf, robot_file, out } => {
-            let files = stepstack::urdf::run_import_command(&urdf, &robot_file, &out).map_err(|e| e.to_string())?;
-            println!("stepstack import: wrote");
-            for file in files {
-                println!("  {}", file.display());
-            }
+            // The summary names the soles chosen and every importer warning.
+            let imported = stepstack::urdf::import(&urdf, &robot_file).map_err(|e| e.to_string())?;
+            let files = imported.write(&out).map_err(|e| e.to_string())?;
+            print!("{}", imported.summary(&files));
             Ok(ExitCode::SUCCESS)
         }
         Command::Stand { duration, config } => {

@@ -583,7 +583,7 @@ fn a_bad_inertia_or_a_missing_effort_is_rejected() {
     let urdf = toy_urdf().replacen(r#"<mass value="0.5"/>"#, r#"<mass value="-0.5"/>"#, 1);
     assert_rejected(&urdf, |e| matches!(e, ImportError::Inertia { .. }), &["r_foot", "-0.5"]);
     let urdf = toy_urdf().replacen(r#"ixx="0.01" ixy="0""#, r#"ixx="-0.01" ixy="0""#, 1);
-    assert_rejected(&urdf, |e| matches!(e, ImportError::Inertia { .. }), &["base", "positive definite"]);
+    assert_rejected(&urdf, |e| matches!(e, ImportError::Inertia { .. }), &["base", "negative principal moment", "[import.inertial.base]"]);
     let urdf = toy_urdf().replacen(r#"effort="40""#, r#"effort="0""#, 1);
     assert_rejected(&urdf, |e| matches!(e, ImportError::Joint { .. }), &["r_ankle", "effort"]);
 }
@@ -670,7 +670,7 @@ fn stl_meshes_are_found_through_package_dirs_and_can_be_dropped() {
     std::fs::write(meshes.join("Leg.STL"), stl_box(0.04, 0.04, 0.1)).unwrap();
     let out = Scratch::new("mesh-out");
     let imported = import(&urdf_path, &robot_path).unwrap_or_else(|e| panic!("{e}"));
-    assert!(imported.mjcf.contains("<mesh name=\"mesh_0\" file=\"meshes/Leg.stl\" scale=\"1 1 2\"/>"), "{}", imported.mjcf);
+    assert!(imported.mjcf.contains("<mesh name=\"Leg\" file=\"meshes/Leg.stl\"/>"), "{}", imported.mjcf);
     let files = imported.write(&out.0).unwrap();
     assert!(files.contains(&out.0.join("meshes/Leg.stl")));
     let robot = Robot::from_description_file(out.0.join("toy.toml")).unwrap();

@@ -6,7 +6,8 @@ use std::fmt::Write as _;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
-use super::settings::{ImportSole, RobotFile};
+use super::settings::RobotFile;
+use super::soles::Sole;
 use super::tree::{BodySpec, InertialSpec, JointKind, Shape, Tree};
 
 /// Formats a number so that it reads back as the same f64.
@@ -40,7 +41,7 @@ fn pose_attrs(pose: &Isometry3<f64>) -> String {
 }
 
 /// Where the sole frame of a sole is in its body.
-pub fn sole_frame(tree: &Tree, sole: &ImportSole) -> (usize, Isometry3<f64>, Isometry3<f64>) {
+pub fn sole_frame(tree: &Tree, sole: &Sole) -> (usize, Isometry3<f64>, Isometry3<f64>) {
     let place = &tree.links[&sole.link];
     let frame = place.transform * Translation3::new(sole.origin_xy[0], sole.origin_xy[1], sole.height);
     (place.body, place.transform, frame)
@@ -73,12 +74,13 @@ pub fn nominal_qpos(tree: &Tree, root_height: f64) -> Vec<f64> {
 struct Writer<'a> {
     tree: &'a Tree,
     file: &'a RobotFile,
+    soles: &'a [Sole],
     out: String,
 }
 
 /// The whole MJCF document.
-pub fn write(tree: &Tree, file: &RobotFile, root_height: f64, source: &str) -> String {
-    let mut w = Writer { tree, file, out: String::new() };
+pub fn write(tree: &Tree, file: &RobotFile, soles: &[Sole], root_height: f64, source: &str) -> String {
+    let mut w = Writer { tree, file, soles, out: String::new() };
     w.document(root_height, source);
     w.out
 }
@@ -114,6 +116,12 @@ impl Writer<'_> {
         self.line(2, "<texture name=\"sky\" type=\"skybox\" builtin=\"gradient\" rgb1=\"0.6 0.7 0.8\" rgb2=\"0.1 0.1 0.15\" width=\"256\" height=\"256\"/>");
         self.line(2, "<material name=\"robot\" rgba=\"0.75 0.75 0.8 1\"/>");
         for mesh in &self.tree.meshes {
+            let uses: Vec<String> = mesh
+                .uses
+                .iter()
+                .map(|(file, scale)| if *scale == [1.0; 3] { file.clone() } else { format!("{file} scaled {}", nums(scale)) })
+                .collect();
+            self.line(2, &format!("<!-- {}: {} -->", esc(&mesh.file), esc(&uses.join("; ")).replace("--", "- -")));
             let scale = mesh.scale.map(|s| format!(" scale=\"{}\"", nums(&s))).unwrap_or_default();
             self.line(2, &format!("<mesh name=\"{}\" file=\"{}\"{scale}/>", esc(&mesh.name), esc(&mesh.file)));
         }
@@ -154,8 +162,8 @@ impl Writer<'_> {
         }
         self.line(1, "</actuator>");
         self.line(1, "<sensor>");
-        for sole in &import.soles {
-            let p = esc(&sole.prefix());
+        for sole in self.soles {
+            let p = esc(&sole.prefix);
             self.line(2, &format!("<force name=\"{p}_force\" site=\"{p}_ft\"/>"));
             self.line(2, &format!("<torque name=\"{p}_torque\" site=\"{p}_ft\"/>"));
             self.line(2, &format!("<touch name=\"{p}_touch\" site=\"{p}_touch\"/>"));
@@ -238,7 +246,7 @@ impl Writer<'_> {
             let rgba = g.rgba.map(|c| format!(" rgba=\"{}\"", nums(&c))).unwrap_or_default();
             self.line(d, &format!("<geom name=\"{}\"{class} type=\"{kind}\"{size}{}{rgba}/>", esc(&g.name), pose_attrs(&g.pose)));
         }
-        for sole in &self.file.import.soles {
+        for sole in self.soles {
             let (body, link, frame) = sole_frame(tree, sole);
             if body == index {
                 self.sole(d, sole, &link, &frame);
@@ -259,8 +267,8 @@ impl Writer<'_> {
     }
 
     /// The sole box and its sites, as mjcf/hrp2_like.xml has them.
-    fn sole(&mut self, d: usize, sole: &ImportSole, link: &Isometry3<f64>, frame: &Isometry3<f64>) {
-        let p = esc(&sole.prefix());
+    fn sole(&mut self, d: usize, sole: &Sole, link: &Isometry3<f64>, frame: &Isometry3<f64>) {
+        let p = esc(&sole.prefix);
         let at = |x: f64, y: f64, z: f64| frame * Point3::new(x, y, z);
         let q = quat_attr(&frame.rotation);
         let (cx, cy) = ((sole.x_min + sole.x_max) / 2.0, (sole.y_min + sole.y_max) / 2.0);

@@ -16,40 +16,48 @@
 //!   the tensor is diagonal, else `fullinertia` in the body axes;
 //! - one `motor` per joint, gear 1, ctrlrange ± the URDF effort limit, named
 //!   after the joint, in joint order;
-//! - collision geometry (box, cylinder, capsule, sphere, STL/OBJ/MSH mesh),
-//!   and visual geometry with contype/conaffinity 0;
+//! - collision geometry (box, cylinder, capsule, sphere, mesh), and visual
+//!   geometry with contype/conaffinity 0. STL, COLLADA and OBJ meshes are
+//!   converted to binary STL, one file per (mesh, scale), mirroring scales
+//!   included (`mesh.rs`, [`geometry`]); MSH files are copied;
 //! - from the robot file's `[import]` table (see [`settings`]): sole boxes
-//!   with force/torque/touch sensors and corner sites, hand sites, armature,
-//!   the nominal posture keyframe with the root height that puts the lowest
-//!   sole corner at z = 0 (found by forward kinematics in MuJoCo), the floor,
-//!   light, tracking camera, target ball and off-screen size.
+//!   with force/torque/touch sensors and corner sites (the rectangle
+//!   proposed from the foot's collision geometry where the robot file
+//!   leaves it out, see [`soles`]), hand sites, armature, the nominal
+//!   posture keyframe with the root height that puts the lowest sole corner
+//!   at z = 0 (found by forward kinematics in MuJoCo), the floor, light,
+//!   tracking camera, target ball and off-screen size.
 //!
-//! Inertia rule: a link with a negative mass, or a positive mass with an
-//! inertia that is not positive definite, is an error naming it. A link with
-//! no `<inertial>` (urdf-rs reads it as mass 0) is accepted only when it is
-//! welded by a fixed joint (it then adds nothing), or when links welded to it
-//! carry the mass of its body; a moving body left without mass is an error
-//! naming its link ("a link without inertia").
+//! Inertia rules: see [`inertia`]. In short, a welded link may be massless
+//! or a point mass; a body on a joint needs a positive mass and three
+//! positive moments; every bad link is named in one error with the setting
+//! that fixes it.
 //!
 //! Nothing is written unless everything succeeded: [`import`] builds the
 //! scene in memory and validates it in a temporary folder (MuJoCo compiles
 //! it, meshes included, and [`crate::robot::Robot::new`] accepts it); then
-//! [`ImportedModel::write`] puts the files in the output folder.
+//! [`ImportedModel::write`] stages the files beside the output folder,
+//! checks them there again and moves them into place (`stage.rs`).
 
+pub mod geometry;
+pub mod inertia;
 mod mesh;
 pub mod mjcf;
 pub mod settings;
+pub mod soles;
+mod stage;
 pub mod tree;
 mod xmlcheck;
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use crate::robot::{Robot, RobotDescription};
 use crate::sim::{Data, Model};
 
+pub use inertia::InertiaProblem;
 pub use settings::{ImportHand, ImportSettings, ImportSole, RobotFile};
+pub use soles::Sole;
 
 /// Why an import failed. Every variant names the element at fault.
 #[derive(Debug, thiserror::Error)]
@@ -70,8 +78,9 @@ pub enum ImportError {
     KinematicLoop { message: String },
     #[error("URDF: joint {joint:?}: {message}")]
     Joint { joint: String, message: String },
-    #[error("URDF: link {link:?}: {message}")]
-    Inertia { link: String, message: String },
+    /// Every link whose inertia cannot be used.
+    #[error("{}", inertia::describe(.problems))]
+    Inertia { problems: Vec<InertiaProblem> },
     #[error("URDF: link {link:?}: {message}")]
     Geometry { link: String, message: String },
     #[error("URDF: link {link:?}: mesh {file:?}: {message}")]
@@ -110,7 +119,13 @@ pub struct ImportedModel {
     pub mass: f64,
     /// Links merged into another body: (link, body, joint).
     pub merged_links: Vec<(String, String, String)>,
-    /// Things dropped or worth a look (e.g. a visual mesh MuJoCo cannot read).
+    /// The soles as imported (given or proposed).
+    pub soles: Vec<Sole>,
+    /// For each sole proposed from collision geometry: what was chosen.
+    pub sole_proposals: Vec<String>,
+    /// Things changed, dropped or worth a look: a visual mesh that cannot
+    /// be read, a mesh file's merged parts or unit, a balanced inertia, a
+    /// tilted sole, MuJoCo's own warnings.
     pub warnings: Vec<String>,
     /// Files the import read, which writing must not replace.
     inputs: Vec<PathBuf>,
@@ -119,35 +134,12 @@ pub struct ImportedModel {
 /// A mesh file of the output.
 #[derive(Clone, Debug)]
 pub struct MeshFile {
-    /// Where it was read from.
-    pub source: PathBuf,
+    /// The files it was made from.
+    pub sources: Vec<PathBuf>,
     /// Path relative to the output folder, e.g. `meshes/foot.stl`.
     pub file: String,
-    /// Contents (an ASCII STL converted to binary: MuJoCo 2.2 reads binary STL only).
+    /// Contents (binary STL, or a copied MSH).
     pub bytes: Vec<u8>,
-}
-
-/// A folder under the system's temporary folder, removed when dropped.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new() -> Result<TempDir, ImportError> {
-        static COUNTER: AtomicUsize = AtomicUsize::new(0);
-        let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.subsec_nanos()).unwrap_or(0);
-        let path = std::env::temp_dir().join(format!(
-            "stepstack-urdf-{}-{}-{nanos}",
-            std::process::id(),
-            COUNTER.fetch_add(1, Ordering::Relaxed)
-        ));
-        std::fs::create_dir_all(&path).map_err(|source| ImportError::Write { path: path.clone(), source })?;
-        Ok(TempDir(path))
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
 }
 
 /// Imports a URDF with its robot file; writes nothing (see [`ImportedModel::write`]).
@@ -166,48 +158,32 @@ pub fn import(urdf_path: impl AsRef<Path>, robot_file_path: impl AsRef<Path>) ->
     })?;
     let tree = tree::build(&robot, urdf_path, &file, &mjcf::reserved_geom_names(&file))?;
     check_roles(&tree, &file)?;
-    let description = description_toml(&tree, &file, urdf_path)?;
+    let (soles, sole_proposals) = soles::resolve(&tree, &file)?;
+    let description = description_toml(&tree, &file, &soles, urdf_path)?;
     let source = format!("{} and {}", display_name(urdf_path), display_name(robot_file_path));
+    let meshes: Vec<MeshFile> =
+        tree.meshes.iter().map(|m| MeshFile { sources: m.sources.clone(), file: m.file.clone(), bytes: m.bytes.clone() }).collect();
 
-    let mut meshes = Vec::new();
-    for asset in &tree.meshes {
-        let bytes = std::fs::read(&asset.source).map_err(|source| ImportError::Io { path: asset.source.clone(), source })?;
-        let extension = asset.file.rsplit('.').next().unwrap_or("");
-        let bytes = mesh::prepare(bytes, extension).map_err(|message| ImportError::Mesh {
-            link: tree.bodies.iter().find(|b| b.geoms.iter().any(|g| matches!(&g.shape, tree::Shape::Mesh(m) if *m == asset.name))).map(|b| b.name.clone()).unwrap_or_default(),
-            file: asset.source.display().to_string(),
-            message,
-        })?;
-        meshes.push(MeshFile { source: asset.source.clone(), file: asset.file.clone(), bytes });
-    }
-    let temp = TempDir::new()?;
-    for mesh in &meshes {
-        let target = temp.0.join(&mesh.file);
-        if let Some(parent) = target.parent() {
-            std::fs::create_dir_all(parent).map_err(|source| ImportError::Write { path: parent.to_path_buf(), source })?;
-        }
-        std::fs::write(&target, &mesh.bytes).map_err(|source| ImportError::Write { path: target.clone(), source })?;
-    }
+    let temp = stage::TempDir::new()?;
+    let mesh_files: Vec<(String, &[u8])> = meshes.iter().map(|m| (m.file.clone(), m.bytes.as_slice())).collect();
+    stage::write_files(&temp.0, &mesh_files)?;
     let mjcf_path = temp.0.join(&file.mjcf_name);
     let load = |xml: &str| -> Result<Arc<Model>, ImportError> {
         std::fs::write(&mjcf_path, xml).map_err(|source| ImportError::Write { path: mjcf_path.clone(), source })?;
-        Model::from_xml_file(&mjcf_path).map(Arc::new).map_err(|e| ImportError::Compile { message: e.to_string() })
+        Model::from_xml_file(&mjcf_path).map(Arc::new).map_err(|e| ImportError::Compile { message: explain_compile(&e.to_string(), &tree) })
     };
-
+    crate::sim::take_warnings();
     // First pass with the root at z = 0: forward kinematics gives the sole height.
-    let model = load(&mjcf::write(&tree, &file, 0.0, &source))?;
-    let (root_height, mut warnings) = root_height(&model, &file)?;
-    let xml = mjcf::write(&tree, &file, root_height, &source);
+    let model = load(&mjcf::write(&tree, &file, &soles, 0.0, &source))?;
+    let (root_height, sole_warnings) = root_height(&model, &file, &soles)?;
+    let xml = mjcf::write(&tree, &file, &soles, root_height, &source);
     let model = load(&xml)?;
-
-    let description_path = temp.0.join(file.description_name());
-    let parsed = RobotDescription::from_toml_str(&description, &description_path).map_err(|e| ImportError::Robot { message: e.to_string() })?;
-    let mut parsed = parsed;
-    parsed.folder = temp.0.clone();
-    let robot = Robot::new(parsed, Arc::clone(&model)).map_err(|e| ImportError::Robot { message: e.to_string() })?;
-    warnings.extend(tree.warnings.iter().cloned());
+    let robot = check_robot(&description, &temp.0.join(file.description_name()), &model)?;
+    let mut warnings = tree.warnings.clone();
+    warnings.extend(sole_warnings);
+    warnings.extend(crate::sim::take_warnings().into_iter().map(|w| format!("MuJoCo: {w}")));
     let mut inputs = vec![urdf_path.to_path_buf(), robot_file_path.to_path_buf()];
-    inputs.extend(tree.meshes.iter().map(|m| m.source.clone()));
+    inputs.extend(tree.meshes.iter().flat_map(|m| m.sources.iter().cloned()));
     Ok(ImportedModel {
         name: file.name.clone(),
         mjcf_name: file.mjcf_name.clone(),
@@ -221,13 +197,45 @@ pub fn import(urdf_path: impl AsRef<Path>, robot_file_path: impl AsRef<Path>) ->
         nu: model.nu(),
         mass: robot.mass,
         merged_links: tree.merged.clone(),
+        soles,
+        sole_proposals,
         warnings,
         inputs,
     })
 }
 
-/// Imports and writes in one go: the CLI's `import` subcommand.
-/// Returns the files written.
+/// The robot a description and a compiled model make, as the controller
+/// would load it (`description_path` gives the folder it is resolved in).
+fn check_robot(description: &str, description_path: &Path, model: &Arc<Model>) -> Result<Robot, ImportError> {
+    let mut parsed = RobotDescription::from_toml_str(description, description_path).map_err(|e| ImportError::Robot { message: e.to_string() })?;
+    parsed.folder = description_path.parent().map(Path::to_path_buf).unwrap_or_default();
+    Robot::new(parsed, Arc::clone(model)).map_err(|e| ImportError::Robot { message: e.to_string() })
+}
+
+/// MuJoCo's compile error with the mesh it names traced back to the URDF.
+fn explain_compile(message: &str, tree: &tree::Tree) -> String {
+    let mut text = message.trim_end().to_string();
+    let named = message.split("Object name = ").nth(1).and_then(|rest| rest.split(',').next()).map(str::trim);
+    if let Some(asset) = named.and_then(|n| tree.meshes.iter().find(|m| m.name == n)) {
+        let uses: Vec<&str> = asset.uses.iter().map(|(f, _)| f.as_str()).collect();
+        text.push_str(&format!(
+            "\n(mesh {:?} is {}, made from {} of link {})",
+            asset.name,
+            asset.file,
+            uses.join(", "),
+            asset.links.join(", ")
+        ));
+        if message.contains("qhull") {
+            text.push_str(
+                "\nMuJoCo builds the convex hull of every collision mesh, and this one is flat or degenerate: \
+                 fix the mesh, or set collision_meshes = false in [import] to drop mesh collision geometry",
+            );
+        }
+    }
+    text
+}
+
+/// Imports and writes in one go. Returns the files written.
 pub fn run_import_command(urdf: &Path, robot_file: &Path, out: &Path) -> Result<Vec<PathBuf>, ImportError> {
     import(urdf, robot_file)?.write(out)
 }
@@ -247,17 +255,19 @@ impl ImportedModel {
         out.join(&self.mjcf_name)
     }
 
-    /// Writes the MJCF, the description and the meshes into `out` (created
-    /// if needed). Each file is written beside its target and renamed into
-    /// place once all are written; on failure the partial files are removed.
+    /// Writes the MJCF, the description and the meshes into `out`, all or
+    /// nothing: they are staged beside `out`, compiled and checked there,
+    /// then moved into place; a failure leaves no output folder and no partial file.
     pub fn write(&self, out: &Path) -> Result<Vec<PathBuf>, ImportError> {
-        let mut targets: Vec<(PathBuf, Content<'_>)> = vec![
-            (out.join(&self.mjcf_name), Content::Text(&self.mjcf)),
-            (out.join(&self.description_name), Content::Text(&self.description)),
-        ];
-        targets.extend(self.meshes.iter().map(|m| (out.join(&m.file), Content::Bytes(&m.bytes))));
-        for (target, _) in &targets {
-            if let Some(input) = self.inputs.iter().find(|i| same_file(i, target)) {
+        let mut files: Vec<(String, &[u8])> =
+            vec![(self.mjcf_name.clone(), self.mjcf.as_bytes()), (self.description_name.clone(), self.description.as_bytes())];
+        files.extend(self.meshes.iter().map(|m| (m.file.clone(), m.bytes.as_slice())));
+        for (k, (file, _)) in files.iter().enumerate() {
+            if files[..k].iter().any(|(other, _)| other.eq_ignore_ascii_case(file)) {
+                return Err(ImportError::Output(format!("two output files are named {file}: an importer bug, please report it")));
+            }
+            let target = out.join(file);
+            if let Some(input) = self.inputs.iter().find(|i| same_file(i, &target)) {
                 return Err(ImportError::Output(format!(
                     "writing {} would replace the input {}: choose another output folder or `mjcf` name",
                     target.display(),
@@ -265,37 +275,48 @@ impl ImportedModel {
                 )));
             }
         }
-        let mut staged: Vec<PathBuf> = Vec::new();
-        let result = (|| {
-            for (target, content) in &targets {
-                let parent = target.parent().unwrap_or(out);
-                std::fs::create_dir_all(parent).map_err(|source| ImportError::Write { path: parent.to_path_buf(), source })?;
-                let partial = parent.join(format!(".{}.partial", display_name(target)));
-                staged.push(partial.clone());
-                match content {
-                    Content::Text(text) => std::fs::write(&partial, text),
-                    Content::Bytes(bytes) => std::fs::write(&partial, bytes),
-                }
-                .map_err(|source| ImportError::Write { path: partial.clone(), source })?;
-            }
-            for ((target, _), partial) in targets.iter().zip(&staged) {
-                std::fs::rename(partial, target).map_err(|source| ImportError::Write { path: target.clone(), source })?;
-            }
-            Ok(())
-        })();
-        if let Err(e) = result {
-            for partial in &staged {
-                let _ = std::fs::remove_file(partial);
-            }
-            return Err(e);
-        }
-        Ok(targets.into_iter().map(|(t, _)| t).collect())
+        let staged = stage::Staged::new(out, &files)?;
+        let model = Model::from_xml_file(staged.path().join(&self.mjcf_name))
+            .map(Arc::new)
+            .map_err(|e| ImportError::Compile { message: e.to_string() })?;
+        check_robot(&self.description, &staged.path().join(&self.description_name), &model)?;
+        staged.commit(out)
     }
-}
 
-enum Content<'a> {
-    Text(&'a str),
-    Bytes(&'a [u8]),
+    /// What the CLI prints after writing `files`: sizes, mass, the soles
+    /// (and how they were chosen), merged links and every warning.
+    pub fn summary(&self, files: &[PathBuf]) -> String {
+        let mut text = format!(
+            "stepstack import: {} (nq {}, nv {}, nu {}, {:.3} kg, root at z = {:.4} m in the nominal posture)\n",
+            self.name, self.nq, self.nv, self.nu, self.mass, self.root_height
+        );
+        text.push_str(&format!("wrote {} files:\n", files.len()));
+        for file in files {
+            text.push_str(&format!("  {}\n", file.display()));
+        }
+        for sole in &self.soles {
+            text.push_str(&format!(
+                "sole {:?}: link {:?}, surface at z = {:.4} m in the link frame, x in [{:.4}, {:.4}], y in [{:.4}, {:.4}] m\n",
+                sole.name, sole.link, sole.height, sole.x_min, sole.x_max, sole.y_min, sole.y_max
+            ));
+        }
+        for proposal in &self.sole_proposals {
+            text.push_str(&format!("  {proposal}\n"));
+        }
+        if !self.merged_links.is_empty() {
+            text.push_str(&format!("{} links merged into their parent bodies by fixed joints\n", self.merged_links.len()));
+        }
+        if self.warnings.is_empty() {
+            text.push_str("no warnings\n");
+        } else {
+            let n = self.warnings.len();
+            text.push_str(&format!("{n} warning{}:\n", if n == 1 { "" } else { "s" }));
+            for w in &self.warnings {
+                text.push_str(&format!("  warning: {w}\n"));
+            }
+        }
+        text
+    }
 }
 
 fn same_file(a: &Path, b: &Path) -> bool {
@@ -334,16 +355,14 @@ fn check_roles(tree: &tree::Tree, file: &RobotFile) -> Result<(), ImportError> {
 /// The description the controller reads: the robot file's fields, with the
 /// soles, hands and MJCF name the import made, and the URDF's speed limits
 /// under the robot file's.
-fn description_toml(tree: &tree::Tree, file: &RobotFile, urdf_path: &Path) -> Result<String, ImportError> {
+fn description_toml(tree: &tree::Tree, file: &RobotFile, soles: &[Sole], urdf_path: &Path) -> Result<String, ImportError> {
     use toml::Value;
     let mut table = file.description.clone();
     table.insert("mjcf".into(), Value::String(file.mjcf_name.clone()));
-    let soles: Vec<Value> = file
-        .import
-        .soles
+    let soles: Vec<Value> = soles
         .iter()
         .map(|s| {
-            let p = s.prefix();
+            let p = s.prefix.clone();
             let (body, _, _) = mjcf::sole_frame(tree, s);
             let mut t = toml::Table::new();
             t.insert("name".into(), Value::String(s.name.clone()));
@@ -394,7 +413,7 @@ fn description_toml(tree: &tree::Tree, file: &RobotFile, urdf_path: &Path) -> Re
 
 /// Height of the root that puts the lowest sole corner at z = 0, found by
 /// MuJoCo's forward kinematics at the nominal keyframe (root at z = 0).
-fn root_height(model: &Arc<Model>, file: &RobotFile) -> Result<(f64, Vec<String>), ImportError> {
+fn root_height(model: &Arc<Model>, file: &RobotFile, soles: &[Sole]) -> Result<(f64, Vec<String>), ImportError> {
     let sim = |e: crate::sim::SimError| ImportError::Compile { message: e.to_string() };
     let key = model.key(&file.nominal_keyframe).map_err(sim)?;
     let mut data = Data::new(model).map_err(sim)?;
@@ -403,13 +422,13 @@ fn root_height(model: &Arc<Model>, file: &RobotFile) -> Result<(f64, Vec<String>
     let mut lowest = f64::INFINITY;
     let mut sole_z = Vec::new();
     let mut warnings = Vec::new();
-    for sole in &file.import.soles {
-        let p = sole.prefix();
+    for sole in soles {
+        let p = &sole.prefix;
         for c in ["fr", "fl", "bl", "br"] {
             let site = model.site(&format!("{p}_corner_{c}")).map_err(sim)?;
             lowest = lowest.min(data.site_position(site)[2]);
         }
-        let site = model.site(&p).map_err(sim)?;
+        let site = model.site(p).map_err(sim)?;
         sole_z.push(data.site_position(site)[2]);
         let tilt = data.site_rotation(site)[8].clamp(-1.0, 1.0).acos();
         if tilt > 0.5f64.to_radians() {

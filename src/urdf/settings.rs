@@ -19,6 +19,7 @@
 //! default_armature = 0.0            # kg m^2 (or kg), for joints not in [import.armature]
 //! lock_joints = ["finger_joint"]    # moving joints welded at their posture angle
 //! timestep = 0.001
+//! balance_inertia = false           # true: moments breaking A + B >= C become their mean (warned)
 //! [import.armature]                 # per joint
 //! [import.effort]                   # per joint: overrides/supplies <limit effort>, N m
 //! [import.damping]                  # per joint: overrides <dynamics damping>
@@ -30,6 +31,8 @@
 //! prefix = "r_sole"                 # names the site, geom, sensors (default NAME_sole)
 //! height = -0.105                   # z of the sole surface in the link frame, m
 //! x_min = -0.1                      # x_min, x_max, y_min, y_max: rectangle in the sole frame
+//!                                   # (height and rectangle left out: proposed from the link's
+//!                                   # collision geometry, and printed)
 //! [[import.hands]]
 //! name = "right"
 //! link = "r_hand"
@@ -81,15 +84,17 @@ pub struct ImportSole {
     /// `PREFIX_force`, `PREFIX_torque`, `PREFIX_touch`. Default `NAME_sole`.
     pub prefix: Option<String>,
     /// Height of the sole surface (the sole frame's z) in the link frame, m.
-    pub height: f64,
+    /// Left out: proposed from the link's collision geometry (see
+    /// [`super::soles`]), as are any of `x_min`, `x_max`, `y_min`, `y_max`.
+    pub height: Option<f64>,
     /// Sole frame origin in the link's x, y, m (default 0, 0).
     #[serde(default)]
     pub origin_xy: [f64; 2],
     /// Sole rectangle in the sole frame, m.
-    pub x_min: f64,
-    pub x_max: f64,
-    pub y_min: f64,
-    pub y_max: f64,
+    pub x_min: Option<f64>,
+    pub x_max: Option<f64>,
+    pub y_min: Option<f64>,
+    pub y_max: Option<f64>,
     /// Thickness of the sole box, m (it lies above the sole surface).
     #[serde(default = "default_thickness")]
     pub thickness: f64,
@@ -107,6 +112,11 @@ pub struct ImportSole {
 impl ImportSole {
     pub fn prefix(&self) -> String {
         self.prefix.clone().unwrap_or_else(|| format!("{}_sole", self.name))
+    }
+
+    /// Whether the robot file leaves part of the sole's geometry out.
+    pub fn needs_proposal(&self) -> bool {
+        [self.height, self.x_min, self.x_max, self.y_min, self.y_max].iter().any(Option::is_none)
     }
 }
 
@@ -214,8 +224,10 @@ impl Default for SceneSettings {
 #[serde(deny_unknown_fields)]
 pub struct ImportSettings {
     /// Folders `package://NAME/rest` is looked up in (as `DIR/NAME/rest`,
-    /// then `DIR/rest`), relative to the robot file. Always tried last: the
-    /// URDF's folder and its parent.
+    /// then `DIR/rest`), relative to the robot file. Always tried after
+    /// them: the URDF's folder and every folder above it (`DIR/NAME/rest`,
+    /// or `DIR/rest` for a folder named NAME), as ROS finds a package the
+    /// URDF lies in.
     #[serde(default)]
     pub package_dirs: Vec<PathBuf>,
     /// Keep mesh collision geometry (false: drop it, keep primitives).
@@ -247,6 +259,11 @@ pub struct ImportSettings {
     /// Link inertials replacing the URDF's.
     #[serde(default)]
     pub inertial: BTreeMap<String, InertialOverride>,
+    /// Accept link inertias whose principal moments break A + B >= C by
+    /// setting the three to their mean (MuJoCo's `balanceinertia`), with a
+    /// warning naming the link and the change. Default false: refused.
+    #[serde(default)]
+    pub balance_inertia: bool,
     /// Exactly two soles.
     pub soles: Vec<ImportSole>,
     #[serde(default)]
@@ -352,8 +369,11 @@ fn validate(import: &ImportSettings) -> Result<(), String> {
     }
     for sole in &import.soles {
         let what = format!("sole {:?}", sole.name);
-        finite(&what, &[sole.height, sole.origin_xy[0], sole.origin_xy[1], sole.x_min, sole.x_max, sole.y_min, sole.y_max, sole.thickness])?;
-        if !(sole.x_min < sole.x_max && sole.y_min < sole.y_max) {
+        let given: Vec<f64> = [sole.height, sole.x_min, sole.x_max, sole.y_min, sole.y_max].iter().flatten().copied().collect();
+        finite(&what, &given)?;
+        finite(&what, &[sole.origin_xy[0], sole.origin_xy[1], sole.thickness])?;
+        let ordered = |lo: Option<f64>, hi: Option<f64>| !matches!((lo, hi), (Some(lo), Some(hi)) if lo >= hi);
+        if !(ordered(sole.x_min, sole.x_max) && ordered(sole.y_min, sole.y_max)) {
             return Err(format!("{what}: the rectangle needs x_min < x_max and y_min < y_max"));
         }
         if sole.thickness <= 0.0 {

@@ -1,12 +1,17 @@
 //! From a parsed URDF to the body tree of the MJCF: fixed joints merged into
 //! their parent as MuJoCo's own URDF compiler does (transforms composed,
-//! inertias combined), moving joints kept, geometry placed, meshes resolved.
+//! inertias combined, see [`super::inertia`]), moving joints kept, geometry
+//! placed ([`super::geometry`]).
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use nalgebra::{Isometry3, Matrix3, SymmetricEigen, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
+pub use super::geometry::{GeomSpec, MeshAsset, Shape, SoleGeometry};
+use super::geometry::GeometryBuilder;
+use super::inertia::{self, InertiaProblem, LinkInertia};
+pub use super::inertia::InertialSpec;
 use super::settings::RobotFile;
 use super::ImportError;
 
@@ -45,51 +50,6 @@ pub struct JointSpec {
     pub velocity: Option<f64>,
 }
 
-/// The `<inertial>` of a body.
-#[derive(Clone, Debug)]
-pub enum InertialSpec {
-    /// Principal moments in a frame rotated by `quat` (None: body axes).
-    Diagonal { pos: Vector3<f64>, quat: Option<UnitQuaternion<f64>>, mass: f64, diagonal: [f64; 3] },
-    /// The full tensor in the body axes: ixx iyy izz ixy ixz iyz.
-    Full { pos: Vector3<f64>, mass: f64, full: [f64; 6] },
-}
-
-/// Geometry of a geom.
-#[derive(Clone, Debug)]
-pub enum Shape {
-    /// Half sizes.
-    Box([f64; 3]),
-    Cylinder { radius: f64, half_length: f64 },
-    Capsule { radius: f64, half_length: f64 },
-    Sphere(f64),
-    /// Name of a mesh asset.
-    Mesh(String),
-}
-
-/// A geom from the URDF.
-#[derive(Clone, Debug)]
-pub struct GeomSpec {
-    pub name: String,
-    pub shape: Shape,
-    /// Pose in the body frame.
-    pub pose: Isometry3<f64>,
-    /// Visual only (no collision).
-    pub visual: bool,
-    /// A collision geom of a link that has visual geoms: hidden (group 3).
-    pub hidden: bool,
-    pub rgba: Option<[f64; 4]>,
-}
-
-/// A mesh asset: a file MuJoCo reads, copied into the output's `meshes/`.
-#[derive(Clone, Debug)]
-pub struct MeshAsset {
-    pub name: String,
-    pub source: PathBuf,
-    /// Path relative to the MJCF, e.g. `meshes/foot.stl`.
-    pub file: String,
-    pub scale: Option<[f64; 3]>,
-}
-
 /// A body of the MJCF.
 #[derive(Clone, Debug)]
 pub struct BodySpec {
@@ -124,6 +84,8 @@ pub struct Tree {
     pub links: HashMap<String, LinkPlace>,
     pub meshes: Vec<MeshAsset>,
     pub warnings: Vec<String>,
+    /// Collision geometry of the sole links whose sole is to be proposed.
+    pub sole_geometry: HashMap<String, SoleGeometry>,
     /// Link, body it was merged into, joint that merged it.
     pub merged: Vec<(String, String, String)>,
 }
@@ -137,66 +99,6 @@ impl Tree {
     pub fn total_mass(&self) -> f64 {
         self.bodies.iter().map(|b| b.mass).sum()
     }
-}
-
-/// A link's inertial in its own frame.
-struct LinkInertia {
-    mass: f64,
-    com: Vector3<f64>,
-    /// Rotation from the inertia's frame (origin rpy) to the link.
-    rotation: UnitQuaternion<f64>,
-    /// Tensor about the CoM in the inertia's frame.
-    tensor: Matrix3<f64>,
-}
-
-fn tensor(ixx: f64, iyy: f64, izz: f64, ixy: f64, ixz: f64, iyz: f64) -> Matrix3<f64> {
-    Matrix3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz)
-}
-
-/// Reads and checks one link's inertia; None for a massless link.
-fn link_inertia(link: &urdf_rs::Link, replacement: Option<&super::settings::InertialOverride>) -> Result<Option<LinkInertia>, ImportError> {
-    let bad = |message: String| ImportError::Inertia { link: link.name.clone(), message };
-    let (mass, com, rotation, t) = match replacement {
-        Some(r) => {
-            let [ixx, iyy, izz, ixy, ixz, iyz] = r.inertia;
-            (r.mass, Vector3::from(r.com), UnitQuaternion::identity(), tensor(ixx, iyy, izz, ixy, ixz, iyz))
-        }
-        None => {
-            let i = &link.inertial;
-            let p = pose(&i.origin);
-            let t = &i.inertia;
-            (i.mass.value, p.translation.vector, p.rotation, tensor(t.ixx, t.iyy, t.izz, t.ixy, t.ixz, t.iyz))
-        }
-    };
-    if !mass.is_finite() || t.iter().any(|x| !x.is_finite()) || com.iter().any(|x| !x.is_finite()) {
-        return Err(bad("its <inertial> holds a non-finite number".into()));
-    }
-    if mass == 0.0 {
-        if t.iter().any(|&x| x != 0.0) {
-            return Err(bad("its mass is 0 but its inertia is not: a link needs a positive mass with its inertia".into()));
-        }
-        return Ok(None);
-    }
-    if mass < 0.0 {
-        return Err(bad(format!("its mass {mass} kg is not positive")));
-    }
-    let eigen = SymmetricEigen::new(t);
-    let mut moments: Vec<f64> = eigen.eigenvalues.iter().copied().collect();
-    moments.sort_by(f64::total_cmp);
-    let largest = moments[2].abs().max(f64::MIN_POSITIVE);
-    if moments[0] <= 1e-12 * largest {
-        return Err(bad(format!(
-            "its inertia (ixx {} iyy {} izz {} ixy {} ixz {} iyz {}) is not positive definite: principal moments {:.6e}, {:.6e}, {:.6e} kg m^2",
-            t[(0, 0)], t[(1, 1)], t[(2, 2)], t[(0, 1)], t[(0, 2)], t[(1, 2)], moments[0], moments[1], moments[2]
-        )));
-    }
-    if moments[0] + moments[1] < moments[2] * (1.0 - 1e-9) {
-        return Err(bad(format!(
-            "its principal moments {:.6e}, {:.6e}, {:.6e} kg m^2 break the triangle inequality (A + B >= C): no rigid body has that inertia",
-            moments[0], moments[1], moments[2]
-        )));
-    }
-    Ok(Some(LinkInertia { mass, com, rotation, tensor: t }))
 }
 
 /// Joint, link and setting names checked, joints indexed by parent link.
@@ -283,39 +185,46 @@ fn graph(robot: &urdf_rs::Robot) -> Result<Graph<'_>, ImportError> {
 struct Builder<'a> {
     graph: Graph<'a>,
     file: &'a RobotFile,
-    urdf_dir: PathBuf,
     sole_links: BTreeSet<&'a str>,
     locked: BTreeSet<&'a str>,
     tree: Tree,
     /// Per body: the inertias of its links in the body frame.
     inertias: Vec<Vec<(LinkInertia, Isometry3<f64>)>>,
-    geom_names: BTreeSet<String>,
-    mesh_by_key: HashMap<(PathBuf, String), String>,
-    mesh_files: BTreeSet<String>,
+    /// Links whose inertia cannot be used (all reported at once).
+    problems: Vec<InertiaProblem>,
+    geometry: GeometryBuilder<'a>,
 }
 
 /// Builds the body tree. `reserved` holds geom names the importer adds itself.
 pub fn build(robot: &urdf_rs::Robot, urdf_path: &Path, file: &RobotFile, reserved: &[String]) -> Result<Tree, ImportError> {
     let graph = graph(robot)?;
     check_settings(&graph, file)?;
-    let urdf_dir = urdf_path.parent().map(Path::to_path_buf).unwrap_or_default();
     let mut builder = Builder {
         sole_links: file.import.soles.iter().map(|s| s.link.as_str()).collect(),
         locked: file.import.lock_joints.iter().map(String::as_str).collect(),
         graph,
         file,
-        urdf_dir,
-        tree: Tree { bodies: Vec::new(), links: HashMap::new(), meshes: Vec::new(), warnings: Vec::new(), merged: Vec::new() },
+        tree: Tree {
+            bodies: Vec::new(),
+            links: HashMap::new(),
+            meshes: Vec::new(),
+            warnings: Vec::new(),
+            sole_geometry: HashMap::new(),
+            merged: Vec::new(),
+        },
         inertias: Vec::new(),
-        geom_names: reserved.iter().cloned().collect(),
-        mesh_by_key: HashMap::new(),
-        mesh_files: BTreeSet::new(),
+        problems: Vec::new(),
+        geometry: GeometryBuilder::new(file, urdf_path, &robot.materials, reserved),
     };
     let root = builder.graph.root;
     let root_body = builder.new_body(root, Isometry3::identity(), None, None);
     builder.visit(root, root_body, Isometry3::identity(), None)?;
     builder.finish_inertias()?;
-    Ok(builder.tree)
+    let Builder { mut tree, mut geometry, .. } = builder;
+    tree.warnings.extend(geometry.finish_warnings());
+    tree.meshes = geometry.assets;
+    tree.sole_geometry = geometry.sole_geometry;
+    Ok(tree)
 }
 
 /// Every name the robot file uses must exist in the URDF.
@@ -399,10 +308,14 @@ impl Builder<'_> {
         }
         self.tree.links.insert(l.name.clone(), LinkPlace { body, transform: body_from_link, merged_by });
         self.tree.bodies[body].links.push(l.name.clone());
-        if let Some(inertia) = link_inertia(l, self.file.import.inertial.get(&l.name))? {
-            self.inertias[body].push((inertia, body_from_link));
+        let balance = self.file.import.balance_inertia;
+        match inertia::link_inertia(l, self.file.import.inertial.get(&l.name), balance, &mut self.tree.warnings) {
+            Ok(Some(inertia)) => self.inertias[body].push((inertia, body_from_link)),
+            Ok(None) => {}
+            Err(message) => self.problems.push(InertiaProblem { link: l.name.clone(), message }),
         }
-        self.add_geoms(l, body, body_from_link)?;
+        let geoms = self.geometry.link_geoms(l, body_from_link)?;
+        self.tree.bodies[body].geoms.extend(geoms);
         for j in self.graph.children[link].clone() {
             let joint = &robot.joints[j];
             let child = self.graph.link_index[joint.child.link.as_str()];
@@ -511,241 +424,30 @@ impl Builder<'_> {
         })
     }
 
-    fn add_geoms(&mut self, link: &urdf_rs::Link, body: usize, body_from_link: Isometry3<f64>) -> Result<(), ImportError> {
-        let file: &RobotFile = self.file;
-        let import = &file.import;
-        let first = self.tree.bodies[body].geoms.len();
-        let replaced = import.soles.iter().any(|s| s.link == link.name && !s.keep_link_collision);
-        if !replaced {
-            for (k, c) in link.collision.iter().enumerate() {
-                if matches!(c.geometry, urdf_rs::Geometry::Mesh { .. }) && !import.collision_meshes {
-                    continue;
-                }
-                let base = c.name.clone().filter(|n| !n.is_empty()).unwrap_or_else(|| {
-                    if k == 0 { link.name.clone() } else { format!("{}_collision{k}", link.name) }
-                });
-                let shape = self.shape(link, &c.geometry, false)?;
-                if let Some(shape) = shape {
-                    let name = self.unique_geom_name(base);
-                    self.tree.bodies[body].geoms.push(GeomSpec { name, shape, pose: body_from_link * pose(&c.origin), visual: false, hidden: false, rgba: None });
-                }
-            }
-        }
-        if import.visual {
-            for (k, v) in link.visual.iter().enumerate() {
-                if matches!(v.geometry, urdf_rs::Geometry::Mesh { .. }) && !import.visual_meshes {
-                    continue;
-                }
-                let base = match v.name.clone().filter(|n| !n.is_empty()) {
-                    Some(n) => n,
-                    None if k == 0 => format!("{}_visual", link.name),
-                    None => format!("{}_visual{k}", link.name),
-                };
-                let rgba = v.material.as_ref().and_then(|m| {
-                    m.color.as_ref().map(|c| c.rgba.0).or_else(|| {
-                        self.graph.robot.materials.iter().find(|g| g.name == m.name && !m.name.is_empty()).and_then(|g| g.color.as_ref()).map(|c| c.rgba.0)
-                    })
-                });
-                if let Some(shape) = self.shape(link, &v.geometry, true)? {
-                    let name = self.unique_geom_name(base);
-                    self.tree.bodies[body].geoms.push(GeomSpec { name, shape, pose: body_from_link * pose(&v.origin), visual: true, hidden: false, rgba });
-                }
-            }
-        }
-        let geoms = &mut self.tree.bodies[body].geoms[first..];
-        if geoms.iter().any(|g| g.visual) {
-            for g in geoms.iter_mut().filter(|g| !g.visual) {
-                g.hidden = true;
-            }
-        }
-        Ok(())
-    }
 
-    fn unique_geom_name(&mut self, base: String) -> String {
-        let mut name = base.clone();
-        let mut k = 1;
-        while self.geom_names.contains(&name) {
-            k += 1;
-            name = format!("{base}_{k}");
-        }
-        self.geom_names.insert(name.clone());
-        name
-    }
-
-    /// The MJCF shape of a URDF geometry; None for a visual mesh MuJoCo cannot read.
-    fn shape(&mut self, link: &urdf_rs::Link, geometry: &urdf_rs::Geometry, visual: bool) -> Result<Option<Shape>, ImportError> {
-        use urdf_rs::Geometry as G;
-        let bad = |what: &str| ImportError::Geometry { link: link.name.clone(), message: format!("{what} must be positive") };
-        Ok(Some(match geometry {
-            G::Box { size } => {
-                if size.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
-                    return Err(bad("a <box> size"));
-                }
-                Shape::Box([size[0] / 2.0, size[1] / 2.0, size[2] / 2.0])
-            }
-            G::Cylinder { radius, length } => {
-                if !(*radius > 0.0 && *length > 0.0 && radius.is_finite() && length.is_finite()) {
-                    return Err(bad("a <cylinder> radius and length"));
-                }
-                Shape::Cylinder { radius: *radius, half_length: length / 2.0 }
-            }
-            G::Capsule { radius, length } => {
-                if !(*radius > 0.0 && *length > 0.0 && radius.is_finite() && length.is_finite()) {
-                    return Err(bad("a <capsule> radius and length"));
-                }
-                Shape::Capsule { radius: *radius, half_length: length / 2.0 }
-            }
-            G::Sphere { radius } => {
-                if !(*radius > 0.0 && radius.is_finite()) {
-                    return Err(bad("a <sphere> radius"));
-                }
-                Shape::Sphere(*radius)
-            }
-            G::Mesh { filename, scale } => {
-                let source = self.resolve_mesh(link, filename)?;
-                let extension = source.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
-                if !matches!(extension.as_str(), "stl" | "obj" | "msh") {
-                    let message = format!(
-                        "mesh {filename:?} of link {:?} is a .{extension} file: MuJoCo 2.2 reads STL, OBJ and MSH meshes only",
-                        link.name
-                    );
-                    if visual {
-                        self.tree.warnings.push(format!("{message}; visual dropped"));
-                        return Ok(None);
-                    }
-                    return Err(ImportError::Mesh {
-                        link: link.name.clone(),
-                        file: filename.clone(),
-                        message: format!("{message}; convert it, or set collision_meshes = false in [import]"),
-                    });
-                }
-                let scale = scale.map(|s| s.0);
-                if let Some(s) = scale {
-                    if s.iter().any(|x| !(x.is_finite() && *x != 0.0)) {
-                        return Err(ImportError::Mesh { link: link.name.clone(), file: filename.clone(), message: "its scale must be non-zero".into() });
-                    }
-                }
-                let key = (source.clone(), format!("{scale:?}"));
-                if let Some(name) = self.mesh_by_key.get(&key) {
-                    Shape::Mesh(name.clone())
-                } else {
-                    let stem = source.file_stem().map(|s| sanitize(&s.to_string_lossy())).unwrap_or_else(|| "mesh".into());
-                    let mut file = format!("meshes/{stem}.{extension}");
-                    let mut k = 1;
-                    while self.mesh_files.contains(&file) && !self.tree.meshes.iter().any(|m| m.file == file && m.source == source) {
-                        k += 1;
-                        file = format!("meshes/{stem}_{k}.{extension}");
-                    }
-                    self.mesh_files.insert(file.clone());
-                    let name = format!("mesh_{}", self.tree.meshes.len());
-                    self.tree.meshes.push(MeshAsset { name: name.clone(), source, file, scale });
-                    self.mesh_by_key.insert(key, name.clone());
-                    Shape::Mesh(name)
-                }
-            }
-        }))
-    }
-
-    /// Finds a mesh file: `package://PKG/rest` in the package folders, a
-    /// relative path against the URDF's folder, `file://` stripped.
-    fn resolve_mesh(&self, link: &urdf_rs::Link, filename: &str) -> Result<PathBuf, ImportError> {
-        let mut tried: Vec<PathBuf> = Vec::new();
-        if let Some(rest) = filename.strip_prefix("package://") {
-            let (package, path) = rest.split_once('/').unwrap_or((rest, ""));
-            let dirs: Vec<PathBuf> = if self.file.import.package_dirs.is_empty() {
-                vec![self.urdf_dir.clone(), self.urdf_dir.join("..")]
-            } else {
-                self.file.import.package_dirs.iter().map(|d| if d.is_absolute() { d.clone() } else { self.file.folder().join(d) }).collect()
-            };
-            for dir in dirs {
-                tried.push(dir.join(package).join(path));
-                tried.push(dir.join(path));
-            }
-        } else {
-            let plain = filename.strip_prefix("file://").unwrap_or(filename);
-            let p = Path::new(plain);
-            tried.push(if p.is_absolute() { p.to_path_buf() } else { self.urdf_dir.join(p) });
-        }
-        for candidate in &tried {
-            if candidate.is_file() {
-                return Ok(candidate.clone());
-            }
-        }
-        let list: Vec<String> = tried.iter().map(|p| p.display().to_string()).collect();
-        Err(ImportError::Mesh {
-            link: link.name.clone(),
-            file: filename.to_string(),
-            message: format!(
-                "the file does not exist (tried {}){}",
-                list.join(", "),
-                if filename.starts_with("package://") { "; set package_dirs in [import]" } else { "" }
-            ),
-        })
-    }
-
-    /// Combines the inertias of each body's links; every moving body needs mass.
+    /// Combines the inertias of each body's links; every moving body needs
+    /// a mass and three positive moments. Reports every bad link at once.
     fn finish_inertias(&mut self) -> Result<(), ImportError> {
-        for b in 0..self.tree.bodies.len() {
-            let parts = &self.inertias[b];
+        let mut problems = std::mem::take(&mut self.problems);
+        for (b, parts) in self.inertias.iter().enumerate() {
             let body = &mut self.tree.bodies[b];
-            let welded = b != 0 && body.joint.is_none();
-            if parts.is_empty() {
-                if welded {
-                    continue;
-                }
-                let names: Vec<&str> = body.links.iter().map(String::as_str).collect();
-                return Err(ImportError::Inertia {
-                    link: body.name.clone(),
-                    message: if names.len() > 1 {
-                        format!(
-                            "it has no <inertial> (or a zero mass), and neither do the links welded to it ({}): a link that moves needs a positive mass and inertia",
-                            names[1..].join(", ")
-                        )
-                    } else {
-                        "it has no <inertial> (or a zero mass): a link that moves needs a positive mass and inertia (only links welded by a fixed joint may be massless)".into()
-                    },
-                });
-            }
-            let mass: f64 = parts.iter().map(|(p, _)| p.mass).sum();
-            body.mass = mass;
-            if parts.len() == 1 {
-                let (p, body_from_link) = &parts[0];
-                let pos = body_from_link * nalgebra::Point3::from(p.com);
-                let rotation = body_from_link.rotation * p.rotation;
-                let t = p.tensor;
-                let diagonal = t[(0, 1)] == 0.0 && t[(0, 2)] == 0.0 && t[(1, 2)] == 0.0;
-                if diagonal {
-                    let quat = (rotation.i != 0.0 || rotation.j != 0.0 || rotation.k != 0.0).then_some(rotation);
-                    body.inertial = Some(InertialSpec::Diagonal { pos: pos.coords, quat, mass, diagonal: [t[(0, 0)], t[(1, 1)], t[(2, 2)]] });
-                    continue;
+            let moving = b == 0 || body.joint.is_some();
+            // A link already reported is not reported again through its body.
+            let bad_link = problems.iter().any(|p| body.links.contains(&p.link));
+            if moving && !bad_link {
+                if let Err(message) = inertia::check_moving_body(parts, &body.links) {
+                    problems.push(InertiaProblem { link: body.name.clone(), message });
                 }
             }
-            let com = if parts.len() == 1 {
-                (parts[0].1 * nalgebra::Point3::from(parts[0].0.com)).coords
-            } else {
-                parts
-                .iter()
-                .map(|(p, body_from_link)| (body_from_link * nalgebra::Point3::from(p.com)).coords * p.mass)
-                .fold(Vector3::zeros(), |a, b| a + b)
-                / mass
-            };
-            let mut total = Matrix3::zeros();
-            for (p, body_from_link) in parts {
-                let r = (body_from_link.rotation * p.rotation).to_rotation_matrix();
-                let c = (body_from_link * nalgebra::Point3::from(p.com)).coords;
-                let d = c - com;
-                total += r.matrix() * p.tensor * r.matrix().transpose() + p.mass * (Matrix3::identity() * d.norm_squared() - d * d.transpose());
+            if let Some((mass, spec)) = inertia::combine(parts) {
+                body.mass = mass;
+                body.inertial = Some(spec);
             }
-            let t = total;
-            body.inertial = if t[(0, 1)] == 0.0 && t[(0, 2)] == 0.0 && t[(1, 2)] == 0.0 {
-                Some(InertialSpec::Diagonal { pos: com, quat: None, mass, diagonal: [t[(0, 0)], t[(1, 1)], t[(2, 2)]] })
-            } else {
-                Some(InertialSpec::Full { pos: com, mass, full: [t[(0, 0)], t[(1, 1)], t[(2, 2)], t[(0, 1)], t[(0, 2)], t[(1, 2)]] })
-            };
         }
-        Ok(())
+        if problems.is_empty() { Ok(()) } else { Err(ImportError::Inertia { problems }) }
     }
 }
+
 
 /// A joint's axis, normalised.
 fn unit_axis(joint: &urdf_rs::Joint) -> Result<Vector3<f64>, ImportError> {
@@ -755,11 +457,6 @@ fn unit_axis(joint: &urdf_rs::Joint) -> Result<Vector3<f64>, ImportError> {
         return Err(ImportError::Joint { joint: joint.name.clone(), message: format!("its <axis xyz> {:?} is not a direction", joint.axis.xyz.0) });
     }
     Ok(if (n - 1.0).abs() < 1e-12 { a } else { a / n })
-}
-
-/// A file-name-safe version of a name.
-fn sanitize(name: &str) -> String {
-    name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '-' { c } else { '_' }).collect()
 }
 
 /// Joint names with their URDF speed limits (for the description's velocity_limits).
