@@ -170,7 +170,11 @@ pub fn import(urdf_path: impl AsRef<Path>, robot_file_path: impl AsRef<Path>) ->
     let mjcf_path = temp.0.join(&file.mjcf_name);
     let load = |xml: &str| -> Result<Arc<Model>, ImportError> {
         std::fs::write(&mjcf_path, xml).map_err(|source| ImportError::Write { path: mjcf_path.clone(), source })?;
-        Model::from_xml_file(&mjcf_path).map(Arc::new).map_err(|e| ImportError::Compile { message: explain_compile(&e.to_string(), &tree) })
+        Model::from_xml_file(&mjcf_path).map(Arc::new).map_err(|e| {
+            // The temporary folder is gone by the time the message is read.
+            let message = e.to_string().replace(&format!("{}/", temp.0.display()), "");
+            ImportError::Compile { message: explain_compile(&message, &tree) }
+        })
     };
     crate::sim::take_warnings();
     // First pass with the root at z = 0: forward kinematics gives the sole height.
