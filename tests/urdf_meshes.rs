@@ -83,10 +83,20 @@ fn a_mirrored_mesh_used_twice_gives_two_mirrored_geoms_with_the_right_volume_and
     let out = Scratch::new("mirror-out");
     let out_folder = out.0.join("toy");
     imported.write(&out_folder).unwrap_or_else(|e| panic!("{e}"));
-    let robot = Robot::from_description_file(out_folder.join("toy.toml")).unwrap();
-    for geom in ["r_leg", "l_leg"] {
-        assert!(robot.model.geom(geom).is_ok(), "geom {geom} is in the scene");
-    }
+    let robot = Arc::new(Robot::from_description_file(out_folder.join("toy.toml")).unwrap());
+    // Both geoms in the scene, mirror images of each other about the
+    // sagittal plane (MuJoCo places a mesh geom at the mesh's centroid).
+    let mut data = Data::new(&robot.model).unwrap();
+    data.reset_to_keyframe(robot.nominal_key).unwrap();
+    data.kinematics();
+    let at = |name: &str| {
+        let g = robot.model.geom(name).unwrap_or_else(|e| panic!("geom {name} is not in the scene: {e}")).index();
+        Vector3::from_column_slice(&data.geom_xpos()[3 * g..3 * g + 3])
+    };
+    let (right, left) = (at("r_leg"), at("l_leg"));
+    println!("geoms at {right:?} and {left:?}");
+    assert!((right - Vector3::new(left.x, -left.y, left.z)).amax() < 1e-6, "not mirrored: {right:?} and {left:?}");
+    assert!((right.y - (-0.1 + 0.03)).abs() < 1e-6, "the right geom is not at its mesh's centroid");
 
     // The mirrored file: every triangle is the original's with y negated
     // and its winding reversed, and every facet normal points out of the box.

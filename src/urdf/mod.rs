@@ -280,9 +280,10 @@ impl ImportedModel {
             }
         }
         let staged = stage::Staged::new(out, &files)?;
-        let model = Model::from_xml_file(staged.path().join(&self.mjcf_name))
-            .map(Arc::new)
-            .map_err(|e| ImportError::Compile { message: e.to_string() })?;
+        let model = Model::from_xml_file(staged.path().join(&self.mjcf_name)).map(Arc::new).map_err(|e| {
+            // The staging folder is gone by the time the message is read.
+            ImportError::Compile { message: e.to_string().replace(&format!("{}/", staged.path().display()), "") }
+        })?;
         check_robot(&self.description, &staged.path().join(&self.description_name), &model)?;
         staged.commit(out)
     }
