@@ -211,11 +211,10 @@ fn run(cli: Cli) -> Result<ExitCode, Box<dyn std::error::Error>> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Import { urdf, robot_file, out } => {
-            let files = stepstack::urdf::run_import_command(&urdf, &robot_file, &out)?;
-            println!("stepstack import: wrote");
-            for file in files {
-                println!("  {}", file.display());
-            }
+            // The summary names the soles chosen and every importer warning.
+            let imported = stepstack::urdf::import(&urdf, &robot_file)?;
+            let files = imported.write(&out)?;
+            print!("{}", imported.summary(&files));
             Ok(ExitCode::SUCCESS)
         }
         Command::Stand { duration, config } => {
