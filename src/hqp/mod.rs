@@ -87,6 +87,7 @@ mod level;
 mod qp;
 mod report;
 mod settings;
+mod validate;
 
 pub use self::error::{HqpError, InputIssue, InputIssueKind, LevelField};
 pub use self::level::Level;
@@ -100,6 +101,7 @@ use nalgebra::{DMatrix, DVector};
 
 use self::active_set::{ActiveSet, Limits, Role, Row, Space, Status};
 use self::qp::QpWorkspace;
+use self::validate::LevelShape;
 
 /// How many times a QP is re-solved with newly violated rows added before
 /// every row is put in (the last round is then exact by construction).
@@ -163,13 +165,6 @@ impl QpStats {
     }
 }
 
-/// Row counts of one level, fixed at construction.
-#[derive(Clone, Copy, Debug)]
-struct LevelShape {
-    equality_rows: usize,
-    inequality_rows: usize,
-}
-
 /// Strict-priority cascade of least-squares problems; see the module docs.
 pub struct HierarchicalQp {
     n: usize,
@@ -197,52 +192,19 @@ impl HierarchicalQp {
         }
         let mut shapes = Vec::with_capacity(levels.len());
         for (index, level) in levels.iter().enumerate() {
-            let equality_rows = level.equality_matrix.nrows();
-            let inequality_rows = level.inequality_matrix.nrows();
-            let checks = [
-                (
-                    LevelField::EqualityMatrix,
-                    level.equality_matrix.shape(),
-                    (equality_rows, n),
-                ),
-                (
-                    LevelField::EqualityTarget,
-                    level.equality_target.shape(),
-                    (equality_rows, 1),
-                ),
-                (
-                    LevelField::InequalityMatrix,
-                    level.inequality_matrix.shape(),
-                    (inequality_rows, n),
-                ),
-                (
-                    LevelField::InequalityLower,
-                    level.inequality_lower.shape(),
-                    (inequality_rows, 1),
-                ),
-                (
-                    LevelField::InequalityUpper,
-                    level.inequality_upper.shape(),
-                    (inequality_rows, 1),
-                ),
-            ];
-            for (field, got, expected) in checks {
-                if got != expected {
-                    return Err(HqpError::ShapeMismatch {
-                        level: index,
-                        name: level.name.clone(),
-                        field,
-                        expected_rows: expected.0,
-                        expected_columns: expected.1,
-                        got_rows: got.0,
-                        got_columns: got.1,
-                    });
-                }
+            let shape = LevelShape::of(level);
+            if let Some(mismatch) = validate::shape_mismatch(level, shape, n) {
+                return Err(HqpError::ShapeMismatch {
+                    level: index,
+                    name: level.name.clone(),
+                    field: mismatch.field,
+                    expected_rows: mismatch.expected.0,
+                    expected_columns: mismatch.expected.1,
+                    got_rows: mismatch.got.0,
+                    got_columns: mismatch.got.1,
+                });
             }
-            shapes.push(LevelShape {
-                equality_rows,
-                inequality_rows,
-            });
+            shapes.push(shape);
         }
         let cascade = Cascade::new(n, &shapes, &settings);
         let reports = vec![LevelReport::not_solved(); levels.len()];
@@ -331,7 +293,7 @@ impl HierarchicalQp {
         }
         self.regularization_report = LevelReport::not_solved();
         self.input_issue = None;
-        if let Some(issue) = self.check_inputs() {
+        if let Some(issue) = validate::first_issue(&self.levels, &self.shapes, self.n) {
             self.input_issue = Some(issue);
             self.solution.fill(0.0);
             return match issue.kind {
@@ -385,102 +347,6 @@ impl HierarchicalQp {
         } else {
             HqpStatus::Solved
         }
-    }
-
-    fn check_inputs(&self) -> Option<InputIssue> {
-        for (index, (level, shape)) in self.levels.iter().zip(&self.shapes).enumerate() {
-            let shape_checks = [
-                (
-                    LevelField::EqualityMatrix,
-                    level.equality_matrix.shape(),
-                    (shape.equality_rows, self.n),
-                ),
-                (
-                    LevelField::EqualityTarget,
-                    level.equality_target.shape(),
-                    (shape.equality_rows, 1),
-                ),
-                (
-                    LevelField::InequalityMatrix,
-                    level.inequality_matrix.shape(),
-                    (shape.inequality_rows, self.n),
-                ),
-                (
-                    LevelField::InequalityLower,
-                    level.inequality_lower.shape(),
-                    (shape.inequality_rows, 1),
-                ),
-                (
-                    LevelField::InequalityUpper,
-                    level.inequality_upper.shape(),
-                    (shape.inequality_rows, 1),
-                ),
-            ];
-            for (field, got, expected) in shape_checks {
-                if got != expected {
-                    return Some(InputIssue {
-                        level: index,
-                        field,
-                        row: 0,
-                        column: 0,
-                        kind: InputIssueKind::ShapeChanged,
-                    });
-                }
-            }
-        }
-        for (index, level) in self.levels.iter().enumerate() {
-            let non_finite = |field: LevelField, row: usize, column: usize| InputIssue {
-                level: index,
-                field,
-                row,
-                column,
-                kind: InputIssueKind::NonFinite,
-            };
-            for (field, matrix) in [
-                (LevelField::EqualityMatrix, &level.equality_matrix),
-                (LevelField::InequalityMatrix, &level.inequality_matrix),
-            ] {
-                if let Some(position) = matrix
-                    .as_slice()
-                    .iter()
-                    .position(|value| !value.is_finite())
-                {
-                    let rows = matrix.nrows().max(1);
-                    return Some(non_finite(field, position % rows, position / rows));
-                }
-            }
-            if let Some(row) = level
-                .equality_target
-                .iter()
-                .position(|value| !value.is_finite())
-            {
-                return Some(non_finite(LevelField::EqualityTarget, row, 0));
-            }
-            for row in 0..level.inequality_lower.len() {
-                let lower = level.inequality_lower[row];
-                let upper = level.inequality_upper[row];
-                if lower.is_nan() {
-                    return Some(non_finite(LevelField::InequalityLower, row, 0));
-                }
-                if upper.is_nan() {
-                    return Some(non_finite(LevelField::InequalityUpper, row, 0));
-                }
-                let invalid = |field| InputIssue {
-                    level: index,
-                    field,
-                    row,
-                    column: 0,
-                    kind: InputIssueKind::InvalidBounds,
-                };
-                if lower == f64::INFINITY {
-                    return Some(invalid(LevelField::InequalityLower));
-                }
-                if upper == f64::NEG_INFINITY || lower > upper {
-                    return Some(invalid(LevelField::InequalityUpper));
-                }
-            }
-        }
-        None
     }
 }
 
