@@ -36,19 +36,40 @@
 use super::dense;
 use super::Level;
 
-/// Side of an inequality row in the working set: `c·x ≥ l`.
-pub(crate) const LOWER: u8 = 1;
-/// Side of an inequality row in the working set: `c·x ≤ u`.
-pub(crate) const UPPER: u8 = 2;
-/// Not in the working set.
-const FREE: u8 = 0;
-/// Flag of an active soft (elastic) row; combined with the side.
-const SOFT: u8 = 4;
-/// Set aside for the rest of a solve: a row that could not join the
-/// working set because its normal depends on the working rows (a degenerate
-/// vertex) while it is met within its margin. [`ActiveSet::verify`] still
-/// checks it.
-const IGNORED: u8 = 8;
+/// Which bound of an inequality row `l ≤ c·x ≤ u` a working row holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Bound {
+    /// `c·x ≥ l`.
+    Lower,
+    /// `c·x ≤ u`.
+    Upper,
+}
+
+/// State of a listed row during one solve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum RowState {
+    /// Not in the working set.
+    Free,
+    /// In the working set at this bound: a hard row held there, or a soft
+    /// row whose slack is active there (the row's [`Role`] says which).
+    Active(Bound),
+    /// Set aside for the rest of a solve: a row that could not join the
+    /// working set because its normal depends on the working rows (a
+    /// degenerate vertex) while it is met within its margin.
+    /// [`ActiveSet::verify`] still checks it.
+    Ignored,
+}
+
+/// What a warm start knows of a row: its state in the final working set of
+/// the same QP in the previous solve.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(crate) enum RowHint {
+    /// Not in the working set (or no previous solve).
+    #[default]
+    Free,
+    /// In the working set at `bound`, with the role the row had then.
+    Active { role: Role, bound: Bound },
+}
 
 /// A row counts as linearly dependent on the working set when its part
 /// orthogonal to the working normals is below this fraction of its norm.
@@ -97,9 +118,9 @@ pub(crate) struct Row {
     /// primal start (row units).
     pub(crate) tight: f64,
     /// Warm-start hint: the row's state in the final working set of the
-    /// same QP in the previous solve (0: not in it; see
+    /// same QP in the previous solve (see
     /// [`working_state`](ActiveSet::working_state)).
-    pub(crate) hint: u8,
+    pub(crate) hint: RowHint,
 }
 
 /// The coordinates of a QP: `x = base + Z[:, first..first + columns] z`.
@@ -157,8 +178,7 @@ pub(crate) struct ActiveSet {
     base_values: Vec<f64>,
     /// c·d of every row along the current x-space direction.
     slopes: Vec<f64>,
-    /// FREE, LOWER/UPPER (hard, in the working set) or SOFT | side.
-    state: Vec<u8>,
+    state: Vec<RowState>,
     /// Projected normal Zᵀc of row i at `i * n`.
     normals: Vec<f64>,
     has_normal: Vec<bool>,
@@ -180,7 +200,8 @@ pub(crate) struct ActiveSet {
     direction: Vec<f64>,
     dual: Vec<f64>,
     multipliers: Vec<f64>,
-    active: Vec<(usize, u8)>,
+    /// Listed rows in the active set, in the order of the columns of R.
+    active: Vec<usize>,
     // Primal method.
     /// M (objective_rows × columns, leading dimension objective_rows).
     objective: Vec<f64>,
@@ -233,7 +254,7 @@ impl ActiveSet {
             values: vec![0.0; total_rows],
             base_values: vec![0.0; total_rows],
             slopes: vec![0.0; total_rows],
-            state: vec![FREE; total_rows],
+            state: vec![RowState::Free; total_rows],
             normals: vec![0.0; total_rows * n],
             has_normal: vec![false; total_rows],
             normal_norms: vec![0.0; total_rows],
@@ -306,13 +327,14 @@ impl ActiveSet {
     }
 
     /// State of row `i` of the list in the final working set of the last
-    /// solve: 0 if not in it, else the side ([`LOWER`], [`UPPER`]), with a
-    /// soft flag for active soft rows. Pass it back as [`Row::hint`].
-    pub(crate) fn working_state(&self, i: usize) -> u8 {
-        if self.state[i] == IGNORED {
-            FREE
-        } else {
-            self.state[i]
+    /// solve. Pass it back as [`Row::hint`].
+    pub(crate) fn working_state(&self, i: usize) -> RowHint {
+        match self.state[i] {
+            RowState::Active(bound) => RowHint::Active {
+                role: self.rows[i].role,
+                bound,
+            },
+            RowState::Free | RowState::Ignored => RowHint::Free,
         }
     }
 
@@ -438,7 +460,7 @@ impl ActiveSet {
         self.z[..space.columns].fill(0.0);
         self.x[..self.n].copy_from_slice(space.base);
         self.has_normal[..count].fill(false);
-        self.state[..count].fill(FREE);
+        self.state[..count].fill(RowState::Free);
         let base = space.base;
         self.products(space, base, false);
     }
@@ -459,10 +481,10 @@ impl ActiveSet {
         for k in 0..columns {
             j[k + k * columns] = 1.0;
         }
-        let mut warm_phase = self.rows.iter().any(|row| row.hint != FREE);
+        let mut warm_phase = self.rows.iter().any(|row| row.hint != RowHint::Free);
         if warm_phase {
             for i in 0..count {
-                if self.rows[i].hint != FREE {
+                if self.rows[i].hint != RowHint::Free {
                     self.project(space, i);
                 }
             }
@@ -495,7 +517,7 @@ impl ActiveSet {
                 // z cannot move this row: a violation within the margin is
                 // round-off, a larger one makes the QP infeasible.
                 if violation <= self.rows[p].margin {
-                    self.state[p] = IGNORED;
+                    self.state[p] = RowState::Ignored;
                     continue;
                 }
                 return Outcome {
@@ -503,7 +525,7 @@ impl ActiveSet {
                     iterations,
                 };
             }
-            let sign = if side == LOWER { 1.0 } else { -1.0 };
+            let sign = if side == Bound::Lower { 1.0 } else { -1.0 };
             // Violation as a negative slack of `sign · c·x ≥ sign · bound`.
             let mut slack = -violation;
             let mut added = 0.0;
@@ -548,7 +570,7 @@ impl ActiveSet {
                     // ones and is met within its margin. Later steps keep
                     // it where it is (they are orthogonal to the active
                     // normals) until a row leaves the active set.
-                    self.state[p] = IGNORED;
+                    self.state[p] = RowState::Ignored;
                     break;
                 }
                 let full = if dependent {
@@ -572,7 +594,7 @@ impl ActiveSet {
                         if self.multipliers[..q].iter().any(|&u| u < 0.0) {
                             return failed(iterations);
                         }
-                        self.state[p] = IGNORED;
+                        self.state[p] = RowState::Ignored;
                         break;
                     }
                     return Outcome {
@@ -641,18 +663,18 @@ impl ActiveSet {
 
     /// The free row with the largest violation relative to its norm:
     /// (row, side to activate, violation > 0).
-    fn most_violated(&self, warm_only: bool) -> Option<(usize, u8, f64)> {
-        let mut best: Option<(usize, u8, f64)> = None;
+    fn most_violated(&self, warm_only: bool) -> Option<(usize, Bound, f64)> {
+        let mut best: Option<(usize, Bound, f64)> = None;
         let mut best_score = 0.0;
         for (i, row) in self.rows.iter().enumerate() {
-            if self.state[i] != FREE || (warm_only && row.hint == FREE) {
+            if self.state[i] != RowState::Free || (warm_only && row.hint == RowHint::Free) {
                 continue;
             }
             let value = self.values[i];
             let (side, violation) = if value < row.lower {
-                (LOWER, row.lower - value)
+                (Bound::Lower, row.lower - value)
             } else if value > row.upper {
-                (UPPER, value - row.upper)
+                (Bound::Upper, value - row.upper)
             } else {
                 continue;
             };
@@ -669,7 +691,7 @@ impl ActiveSet {
     }
 
     /// Adds the constraint whose `d = Jᵀ n` is in `self.d`.
-    fn add_active(&mut self, p: usize, side: u8, multiplier: f64, columns: usize) -> bool {
+    fn add_active(&mut self, p: usize, side: Bound, multiplier: f64, columns: usize) -> bool {
         let q = self.active.len();
         if q >= columns {
             return false;
@@ -691,9 +713,9 @@ impl ActiveSet {
         for row in 0..=q {
             self.r[row + q * columns] = self.d[row];
         }
-        self.active.push((p, side));
+        self.active.push(p);
         self.multipliers[q] = multiplier;
-        self.state[p] = side;
+        self.state[p] = RowState::Active(side);
         true
     }
 
@@ -702,8 +724,8 @@ impl ActiveSet {
     /// it.
     fn restore_ignored(&mut self) {
         for state in self.state[..self.rows.len()].iter_mut() {
-            if *state == IGNORED {
-                *state = FREE;
+            if *state == RowState::Ignored {
+                *state = RowState::Free;
             }
         }
     }
@@ -712,8 +734,8 @@ impl ActiveSet {
     fn drop_active(&mut self, k: usize, columns: usize) {
         self.restore_ignored();
         let q = self.active.len();
-        let (removed, _) = self.active.remove(k);
-        self.state[removed] = FREE;
+        let removed = self.active.remove(k);
+        self.state[removed] = RowState::Free;
         for position in k..q - 1 {
             self.multipliers[position] = self.multipliers[position + 1];
             for row in 0..=position + 1 {
@@ -757,7 +779,7 @@ impl ActiveSet {
         self.reset(space);
         self.base_values[..count].copy_from_slice(&self.values[..count]);
         let mut iterations: u32 = 0;
-        let hinted = self.rows.iter().any(|row| row.hint != FREE);
+        let hinted = self.rows.iter().any(|row| row.hint != RowHint::Free);
         let crashed = hinted && self.crash(space, &mut iterations);
         if !crashed {
             self.cold_start(space);
@@ -798,9 +820,9 @@ impl ActiveSet {
                 let dx_norm = dense::dot(&dx[..self.n], &dx[..self.n]).sqrt();
                 self.dx = dx;
                 let mut alpha = 1.0;
-                let mut blocking: Option<(usize, u8)> = None;
+                let mut blocking: Option<(usize, Bound)> = None;
                 for i in 0..count {
-                    if self.state[i] != FREE {
+                    if self.state[i] != RowState::Free {
                         continue;
                     }
                     let row = &self.rows[i];
@@ -808,9 +830,9 @@ impl ActiveSet {
                     let guard = DIRECTION * row.norm * dx_norm;
                     let value = self.values[i];
                     let (ratio, side) = if slope > guard && row.upper.is_finite() {
-                        ((row.upper - value) / slope, UPPER)
+                        ((row.upper - value) / slope, Bound::Upper)
                     } else if slope < -guard && row.lower.is_finite() {
-                        ((row.lower - value) / slope, LOWER)
+                        ((row.lower - value) / slope, Bound::Lower)
                     } else {
                         continue;
                     };
@@ -850,13 +872,13 @@ impl ActiveSet {
 
     /// Puts row `i` into the working set at `side` (hard rows) or makes it
     /// an active soft row.
-    fn activate(&mut self, space: &Space, i: usize, side: u8) {
+    fn activate(&mut self, space: &Space, i: usize, side: Bound) {
         self.project(space, i);
         if self.rows[i].role == Role::Soft {
-            self.state[i] = SOFT | side;
+            self.state[i] = RowState::Active(side);
             self.soft.push(i);
         } else {
-            self.state[i] = side;
+            self.state[i] = RowState::Active(side);
             self.working.push(i);
         }
     }
@@ -867,7 +889,7 @@ impl ActiveSet {
         let count = self.rows.len();
         self.z[..space.columns].fill(0.0);
         self.values[..count].copy_from_slice(&self.base_values[..count]);
-        self.state[..count].fill(FREE);
+        self.state[..count].fill(RowState::Free);
         self.working.clear();
         self.factored = 0;
         self.soft.clear();
@@ -877,19 +899,19 @@ impl ActiveSet {
             match row.role {
                 Role::Soft => {
                     if value > row.upper {
-                        self.activate(space, i, UPPER);
+                        self.activate(space, i, Bound::Upper);
                     } else if value < row.lower {
-                        self.activate(space, i, LOWER);
+                        self.activate(space, i, Bound::Lower);
                     }
                 }
                 Role::Hard => {
-                    if row.hint == FREE {
+                    if row.hint == RowHint::Free {
                         continue;
                     }
                     if value >= row.upper - row.tight {
-                        self.activate(space, i, UPPER);
+                        self.activate(space, i, Bound::Upper);
                     } else if value <= row.lower + row.tight {
-                        self.activate(space, i, LOWER);
+                        self.activate(space, i, Bound::Lower);
                     }
                 }
             }
@@ -906,22 +928,20 @@ impl ActiveSet {
         let n = self.n;
         let columns = space.columns;
         let count = self.rows.len();
-        self.state[..count].fill(FREE);
+        self.state[..count].fill(RowState::Free);
         self.working.clear();
         self.factored = 0;
         self.soft.clear();
         for i in 0..count {
             let row = self.rows[i];
-            let hint = row.hint;
-            let soft = hint & SOFT != 0;
-            let side = hint & (LOWER | UPPER);
-            let bounded = match side {
-                LOWER => row.lower.is_finite(),
-                UPPER => row.upper.is_finite(),
-                _ => false,
-            };
-            if bounded && soft == (row.role == Role::Soft) {
-                self.activate(space, i, side);
+            if let RowHint::Active { role, bound } = row.hint {
+                let bounded = match bound {
+                    Bound::Lower => row.lower.is_finite(),
+                    Bound::Upper => row.upper.is_finite(),
+                };
+                if bounded && role == row.role {
+                    self.activate(space, i, bound);
+                }
             }
         }
         let mut previous = 0;
@@ -937,7 +957,7 @@ impl ActiveSet {
                 let row = &self.rows[i];
                 let moved = dense::dot(&self.normals[i * n..i * n + columns], &self.z[..columns]);
                 let value = self.base_values[i] + moved;
-                self.lambda[position] = if self.state[i] == UPPER {
+                self.lambda[position] = if self.state[i] == RowState::Active(Bound::Upper) {
                     row.upper - value
                 } else {
                     value - row.lower
@@ -974,14 +994,14 @@ impl ActiveSet {
             for i in 0..count {
                 let row = self.rows[i];
                 let value = self.values[i];
-                if self.state[i] == IGNORED {
+                if self.state[i] == RowState::Ignored {
                     if value > row.upper + row.margin || value < row.lower - row.margin {
                         // A dependent row this face cannot meet.
                         return false;
                     }
                     continue;
                 }
-                if self.state[i] != FREE {
+                if self.state[i] != RowState::Free {
                     continue;
                 }
                 let allowance = if row.role == Role::Soft {
@@ -990,10 +1010,10 @@ impl ActiveSet {
                     row.tolerance
                 };
                 if value > row.upper + allowance {
-                    self.activate(space, i, UPPER);
+                    self.activate(space, i, Bound::Upper);
                     violated = true;
                 } else if value < row.lower - allowance {
-                    self.activate(space, i, LOWER);
+                    self.activate(space, i, Bound::Lower);
                     violated = true;
                 }
             }
@@ -1070,7 +1090,7 @@ impl ActiveSet {
         }
         for (offset, &i) in self.soft.iter().enumerate() {
             let row = self.rows[i];
-            let bound = if self.state[i] & UPPER != 0 {
+            let bound = if self.state[i] == RowState::Active(Bound::Upper) {
                 row.upper
             } else {
                 row.lower
@@ -1101,7 +1121,7 @@ impl ActiveSet {
     /// column prefix does not depend on later columns), so appending a row
     /// costs O(columns · k) and releasing row p refactors only the columns
     /// after p. A row whose normal lies in the span of the earlier ones
-    /// leaves the working set and is set aside (`IGNORED`: its value moves
+    /// leaves the working set and is set aside (`Ignored`: its value moves
     /// with the working rows, so it stays as met as it is now).
     /// Returns the working-set size.
     fn factor_working(&mut self, columns: usize) -> usize {
@@ -1109,7 +1129,11 @@ impl ActiveSet {
         let mut position = self.factored.min(self.working.len());
         while position < self.working.len() {
             let i = self.working[position];
-            let sign = if self.state[i] == UPPER { 1.0 } else { -1.0 };
+            let sign = if self.state[i] == RowState::Active(Bound::Upper) {
+                1.0
+            } else {
+                -1.0
+            };
             let (done, rest) = self.w_factor.split_at_mut(position * columns);
             let column = &mut rest[..columns];
             for (value, normal) in column.iter_mut().zip(&self.normals[i * n..i * n + columns]) {
@@ -1125,7 +1149,7 @@ impl ActiveSet {
                 0.0
             };
             if remaining.is_nan() || remaining <= DEPENDENCE * self.normal_norms[i] {
-                self.state[i] = IGNORED;
+                self.state[i] = RowState::Ignored;
                 self.working.remove(position);
                 continue;
             }
@@ -1233,7 +1257,7 @@ impl ActiveSet {
             let value = self.values[i];
             // The soft row's gradient term (c·x − bound) g, and its
             // multiplier: the excess over the bound, ≥ 0 while violated.
-            let (signed, excess) = if self.state[i] & UPPER != 0 {
+            let (signed, excess) = if self.state[i] == RowState::Active(Bound::Upper) {
                 (value - row.upper, value - row.upper)
             } else {
                 (value - row.lower, row.lower - value)
@@ -1286,7 +1310,7 @@ impl ActiveSet {
         self.restore_ignored();
         if position < k {
             let i = self.working.remove(position);
-            self.state[i] = FREE;
+            self.state[i] = RowState::Free;
             self.factored = self.factored.min(position);
             return;
         }
@@ -1296,13 +1320,13 @@ impl ActiveSet {
         // A soft row leaving one bound may sit beyond the other one: its
         // slack then switches sides (a feasible descent step in (z, w)).
         if value > row.upper {
-            self.state[i] = SOFT | UPPER;
+            self.state[i] = RowState::Active(Bound::Upper);
             self.soft.push(i);
         } else if value < row.lower {
-            self.state[i] = SOFT | LOWER;
+            self.state[i] = RowState::Active(Bound::Lower);
             self.soft.push(i);
         } else {
-            self.state[i] = FREE;
+            self.state[i] = RowState::Free;
         }
     }
 }

@@ -99,7 +99,7 @@ use std::time::Instant;
 use clarabel::solver::{DefaultSettings, SolverStatus};
 use nalgebra::{DMatrix, DVector};
 
-use self::active_set::{ActiveSet, Limits, Role, Row, Space, Status};
+use self::active_set::{ActiveSet, Limits, Role, Row, RowHint, Space, Status};
 use self::qp::QpWorkspace;
 use self::validate::LevelShape;
 
@@ -477,7 +477,7 @@ struct Cascade {
     /// the dual solver, 1 for the primal one), level and inequality row:
     /// the row's state in the final working set of the previous solve
     /// (0 if not in it).
-    memory: Vec<Vec<Vec<u8>>>,
+    memory: Vec<Vec<Vec<RowHint>>>,
     /// The solution of the same QP in the previous solve (x-space), for
     /// the primal warm start, and whether there is one.
     memory_points: Vec<DVector<f64>>,
@@ -574,7 +574,7 @@ impl Cascade {
                 .map(|_| {
                     shapes
                         .iter()
-                        .map(|s| vec![0; s.inequality_rows])
+                        .map(|s| vec![RowHint::Free; s.inequality_rows])
                         .collect()
                 })
                 .collect(),
@@ -982,7 +982,7 @@ impl Cascade {
     /// `slot`.
     fn remember_working_set(&mut self, slot: usize) {
         for flags in self.memory[slot].iter_mut() {
-            flags.fill(0);
+            flags.fill(RowHint::Free);
         }
         for (i, row) in self.active.rows().iter().enumerate() {
             self.memory[slot][row.level][row.row] = self.active.working_state(i);
