@@ -249,6 +249,26 @@ pub(crate) fn multiply(
     }
 }
 
+/// `x += Σ_c coordinates[c] · basis[:, first + c]` for an n-row
+/// column-major basis; zero coordinates are skipped.
+pub(crate) fn add_columns(
+    x: &mut [f64],
+    basis: &[f64],
+    n: usize,
+    first: usize,
+    coordinates: &[f64],
+) {
+    for (offset, &coordinate) in coordinates.iter().enumerate() {
+        if coordinate == 0.0 {
+            continue;
+        }
+        let start = (first + offset) * n;
+        for (value, entry) in x.iter_mut().zip(&basis[start..start + n]) {
+            *value += coordinate * entry;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,0 +1,431 @@
+//! The Goldfarb–Idnani dual active-set method for `min ½‖z‖²` (H = I, as
+//! eiquadprog): it starts at the unconstrained minimum z = 0 and adds
+//! violated rows one at a time, dropping active rows whose multipliers
+//! reach zero on the way, so it needs no feasible start and proves
+//! infeasibility when there is no feasible point.
+
+use super::row_state::{Bound, RowHint, RowState};
+use super::{dense, slopes_along, ActiveSet, Limits, Outcome, Space, Status, DEPENDENCE};
+
+/// The factorisation of the active normals N = J₁ R.
+pub(super) struct DualFactors {
+    /// J (columns × columns, leading dimension columns): orthogonal; its
+    /// first q columns span the active normals.
+    j: Vec<f64>,
+    /// R (q × q upper triangular, leading dimension columns).
+    r: Vec<f64>,
+    /// `d = Jᵀ n` of the row being added.
+    d: Vec<f64>,
+    /// Primal step direction (z-space).
+    direction: Vec<f64>,
+    /// Change of the active multipliers per unit step, `R⁻¹ d₁`.
+    rates: Vec<f64>,
+    multipliers: Vec<f64>,
+    /// Listed rows in the active set, in the order of the columns of R.
+    active: Vec<usize>,
+}
+
+impl DualFactors {
+    /// Buffers for at most n coordinates.
+    pub(super) fn new(n: usize) -> Self {
+        Self {
+            j: vec![0.0; n * n],
+            r: vec![0.0; n * n],
+            d: vec![0.0; n],
+            direction: vec![0.0; n],
+            rates: vec![0.0; n],
+            multipliers: vec![0.0; n + 1],
+            active: Vec::with_capacity(n + 1),
+        }
+    }
+}
+
+/// A free row that the current point violates.
+#[derive(Clone, Copy, Debug)]
+struct Violation {
+    /// List index.
+    row: usize,
+    /// The bound to activate.
+    side: Bound,
+    /// How far past that bound the row is (> 0, row units).
+    amount: f64,
+}
+
+/// How the addition of one violated row ended.
+enum Addition {
+    /// The row joined the active set, or was set aside as met at a
+    /// degenerate vertex.
+    Done,
+    /// No point meets the row and the active rows together.
+    Infeasible,
+    /// Iteration limit or numerical trouble.
+    Failed,
+}
+
+impl ActiveSet {
+    /// `min ½‖z‖²` over the space's coordinates subject to every listed
+    /// row (all must be [`Role::Hard`](super::Role::Hard)). On success the
+    /// optimum x is in [`solution`](Self::solution).
+    ///
+    /// Rows with a hint are considered first (their projected normals are
+    /// computed up front and their values updated cheaply); once they all
+    /// hold, every row is checked.
+    pub(crate) fn solve_proximal(&mut self, space: &Space, limits: &Limits) -> Outcome {
+        let columns = space.columns;
+        let count = self.list.rows.len();
+        self.reset(space);
+        self.dual.active.clear();
+        let j = &mut self.dual.j[..columns * columns];
+        j.fill(0.0);
+        for k in 0..columns {
+            j[k + k * columns] = 1.0;
+        }
+        let mut warm_phase = self.list.rows.iter().any(|row| row.hint != RowHint::Free);
+        if warm_phase {
+            for i in 0..count {
+                if self.list.rows[i].hint != RowHint::Free {
+                    self.list.project(space, i);
+                }
+            }
+        }
+        let mut iterations: u32 = 0;
+        loop {
+            let Some(violation) = self.most_violated(warm_phase) else {
+                if warm_phase {
+                    // Every warm row holds: check all rows from here on.
+                    warm_phase = false;
+                    self.refresh_values(space);
+                    continue;
+                }
+                break;
+            };
+            iterations += 1;
+            if iterations > limits.max_iterations {
+                return Outcome::failed(iterations);
+            }
+            let p = violation.row;
+            self.list.project(space, p);
+            let norm = self.list.normal_norms[p];
+            if norm.is_nan() || norm <= limits.rank_tolerance * self.list.rows[p].norm {
+                // z cannot move this row: a violation within the margin is
+                // round-off, a larger one makes the QP infeasible.
+                if violation.amount <= self.list.rows[p].margin {
+                    self.list.state[p] = RowState::Ignored;
+                    continue;
+                }
+                return Outcome {
+                    status: Status::Infeasible,
+                    iterations,
+                };
+            }
+            match self.add_violated(space, violation, warm_phase, limits, &mut iterations) {
+                Addition::Done => {}
+                Addition::Infeasible => {
+                    return Outcome {
+                        status: Status::Infeasible,
+                        iterations,
+                    }
+                }
+                Addition::Failed => return Outcome::failed(iterations),
+            }
+        }
+        self.point_from_coordinates(space);
+        if self.x.iter().all(|value| value.is_finite()) {
+            Outcome {
+                status: Status::Optimal,
+                iterations,
+            }
+        } else {
+            Outcome::failed(iterations)
+        }
+    }
+
+    /// Steps z towards meeting the violated row, dropping every active row
+    /// whose multiplier reaches zero on the way (each drop counts as an
+    /// iteration), until the row is met and joins the active set. A row
+    /// whose normal depends on the active ones is set aside if it is met
+    /// within its margin, and makes the QP infeasible otherwise.
+    fn add_violated(
+        &mut self,
+        space: &Space,
+        violation: Violation,
+        warm_phase: bool,
+        limits: &Limits,
+        iterations: &mut u32,
+    ) -> Addition {
+        let columns = space.columns;
+        let p = violation.row;
+        let norm = self.list.normal_norms[p];
+        let margin = self.list.rows[p].margin;
+        let sign = if violation.side == Bound::Lower {
+            1.0
+        } else {
+            -1.0
+        };
+        // Violation as a negative slack of `sign · c·x ≥ sign · bound`.
+        let mut slack = -violation.amount;
+        let mut added = 0.0;
+        loop {
+            let q = self.dual.active.len();
+            let tail = self.step_directions(p, sign, columns);
+            let (partial, blocking) = self.largest_dual_step(q);
+            let dependent = tail.is_nan() || tail <= (DEPENDENCE * norm) * (DEPENDENCE * norm);
+            if dependent && added == 0.0 && -slack <= margin {
+                // A degenerate vertex: the row depends on the active
+                // ones and is met within its margin. Later steps keep
+                // it where it is (they are orthogonal to the active
+                // normals) until a row leaves the active set.
+                self.list.state[p] = RowState::Ignored;
+                return Addition::Done;
+            }
+            let full = if dependent {
+                f64::INFINITY
+            } else {
+                -slack / tail
+            };
+            let t = partial.min(full);
+            if !t.is_finite() {
+                if t.is_nan() {
+                    return Addition::Failed;
+                }
+                if -slack <= margin {
+                    // As above, after partial steps gave the row the
+                    // multiplier `added`: its normal is Σ r_k n_k, so
+                    // that multiplier moves onto the active rows,
+                    // which keeps z = Σ u_k n_k.
+                    for k in 0..q {
+                        self.dual.multipliers[k] += added * self.dual.rates[k];
+                    }
+                    if self.dual.multipliers[..q].iter().any(|&u| u < 0.0) {
+                        return Addition::Failed;
+                    }
+                    self.list.state[p] = RowState::Ignored;
+                    return Addition::Done;
+                }
+                return Addition::Infeasible;
+            }
+            for k in 0..q {
+                self.dual.multipliers[k] -= t * self.dual.rates[k];
+            }
+            added += t;
+            if !dependent {
+                for (value, step) in self.z[..columns]
+                    .iter_mut()
+                    .zip(&self.dual.direction[..columns])
+                {
+                    *value += t * step;
+                }
+                slack += t * tail;
+                self.advance_values(space, t, warm_phase);
+                if full <= partial {
+                    if !self.add_active(p, violation.side, added, columns) {
+                        return Addition::Failed;
+                    }
+                    return Addition::Done;
+                }
+            }
+            self.drop_active(blocking, columns);
+            *iterations += 1;
+            if *iterations > limits.max_iterations {
+                return Addition::Failed;
+            }
+        }
+    }
+
+    /// For adding row `p` (normal times `sign`): `d = Jᵀ n`, the primal
+    /// direction `J₂ d₂` and the multiplier rates `R⁻¹ d₁`. Returns ‖d₂‖².
+    fn step_directions(&mut self, p: usize, sign: f64, columns: usize) -> f64 {
+        let n = self.n;
+        let q = self.dual.active.len();
+        let normal = &self.list.normals[p * n..p * n + columns];
+        for column in 0..columns {
+            self.dual.d[column] = sign
+                * dense::dot(
+                    &self.dual.j[column * columns..(column + 1) * columns],
+                    normal,
+                );
+        }
+        let direction = &mut self.dual.direction[..columns];
+        direction.fill(0.0);
+        let mut tail = 0.0;
+        for column in q..columns {
+            let factor = self.dual.d[column];
+            tail += factor * factor;
+            if factor != 0.0 {
+                let source = &self.dual.j[column * columns..(column + 1) * columns];
+                for (value, entry) in direction.iter_mut().zip(source) {
+                    *value += factor * entry;
+                }
+            }
+        }
+        self.dual.rates[..q].copy_from_slice(&self.dual.d[..q]);
+        dense::solve_upper(&self.dual.r, columns, q, &mut self.dual.rates[..q]);
+        tail
+    }
+
+    /// The longest step before an active multiplier reaches zero, and the
+    /// active position that blocks it (∞ and `usize::MAX` if none does).
+    fn largest_dual_step(&self, q: usize) -> (f64, usize) {
+        let mut partial = f64::INFINITY;
+        let mut blocking = usize::MAX;
+        for k in 0..q {
+            let rate = self.dual.rates[k];
+            if rate > 0.0 {
+                let ratio = self.dual.multipliers[k] / rate;
+                if ratio < partial {
+                    partial = ratio;
+                    blocking = k;
+                }
+            }
+        }
+        (partial, blocking)
+    }
+
+    /// Updates the row values after a step `t` along the primal direction:
+    /// in the warm phase only the rows with a projected normal (the others
+    /// are not looked at until every row is refreshed), else all of them.
+    fn advance_values(&mut self, space: &Space, t: f64, warm_phase: bool) {
+        let n = self.n;
+        let columns = space.columns;
+        let count = self.list.rows.len();
+        if warm_phase {
+            for i in 0..count {
+                if self.list.has_normal[i] {
+                    let change = dense::dot(
+                        &self.list.normals[i * n..i * n + columns],
+                        &self.dual.direction[..columns],
+                    );
+                    self.list.values[i] += t * change;
+                }
+            }
+        } else {
+            slopes_along(
+                &mut self.list,
+                &mut self.dx[..n],
+                space,
+                &self.dual.direction[..columns],
+            );
+            for (value, slope) in self.list.values[..count].iter_mut().zip(&self.list.slopes) {
+                *value += t * slope;
+            }
+        }
+    }
+
+    /// The free row with the largest violation relative to its norm
+    /// (hinted rows only in the warm phase).
+    fn most_violated(&self, warm_only: bool) -> Option<Violation> {
+        let mut best: Option<Violation> = None;
+        let mut best_score = 0.0;
+        for (i, row) in self.list.rows.iter().enumerate() {
+            if self.list.state[i] != RowState::Free || (warm_only && row.hint == RowHint::Free) {
+                continue;
+            }
+            let value = self.list.values[i];
+            let (side, amount) = if value < row.lower {
+                (Bound::Lower, row.lower - value)
+            } else if value > row.upper {
+                (Bound::Upper, value - row.upper)
+            } else {
+                continue;
+            };
+            if amount.is_nan() || amount <= row.tolerance {
+                continue;
+            }
+            let score = amount / row.norm.max(f64::MIN_POSITIVE);
+            if score > best_score {
+                best_score = score;
+                best = Some(Violation {
+                    row: i,
+                    side,
+                    amount,
+                });
+            }
+        }
+        best
+    }
+
+    /// Adds row `p` at `side` with `multiplier`, its `d = Jᵀ n` in
+    /// `dual.d`: rotates d₂ onto its first entry (updating J) and appends
+    /// the column to R.
+    fn add_active(&mut self, p: usize, side: Bound, multiplier: f64, columns: usize) -> bool {
+        let q = self.dual.active.len();
+        if q >= columns {
+            return false;
+        }
+        for column in (q + 1..columns).rev() {
+            let (a, b) = (self.dual.d[column - 1], self.dual.d[column]);
+            if b == 0.0 {
+                continue;
+            }
+            let h = a.hypot(b);
+            let (cosine, sine) = (a / h, b / h);
+            self.dual.d[column - 1] = h;
+            self.dual.d[column] = 0.0;
+            rotate_columns(&mut self.dual.j, columns, column - 1, column, cosine, sine);
+        }
+        if self.dual.d[q] == 0.0 || !self.dual.d[q].is_finite() {
+            return false;
+        }
+        for row in 0..=q {
+            self.dual.r[row + q * columns] = self.dual.d[row];
+        }
+        self.dual.active.push(p);
+        self.dual.multipliers[q] = multiplier;
+        self.list.state[p] = RowState::Active(side);
+        true
+    }
+
+    /// Removes active constraint `k` and restores R to triangular form.
+    fn drop_active(&mut self, k: usize, columns: usize) {
+        self.list.restore_ignored();
+        let q = self.dual.active.len();
+        let removed = self.dual.active.remove(k);
+        self.list.state[removed] = RowState::Free;
+        let r = &mut self.dual.r;
+        for position in k..q - 1 {
+            self.dual.multipliers[position] = self.dual.multipliers[position + 1];
+            for row in 0..=position + 1 {
+                r[row + position * columns] = r[row + (position + 1) * columns];
+            }
+        }
+        for position in k..q - 1 {
+            let a = r[position + position * columns];
+            let b = r[position + 1 + position * columns];
+            if b == 0.0 {
+                continue;
+            }
+            let h = a.hypot(b);
+            let (cosine, sine) = (a / h, b / h);
+            r[position + position * columns] = h;
+            r[position + 1 + position * columns] = 0.0;
+            for later in position + 1..q - 1 {
+                let upper = r[position + later * columns];
+                let lower = r[position + 1 + later * columns];
+                r[position + later * columns] = cosine * upper + sine * lower;
+                r[position + 1 + later * columns] = -sine * upper + cosine * lower;
+            }
+            rotate_columns(
+                &mut self.dual.j,
+                columns,
+                position,
+                position + 1,
+                cosine,
+                sine,
+            );
+        }
+    }
+}
+
+/// Rotates columns `a` and `b` of the column-major `matrix` (leading
+/// dimension `stride`, `stride` rows): `(a, b) ← (c·a + s·b, −s·a + c·b)`.
+fn rotate_columns(matrix: &mut [f64], stride: usize, a: usize, b: usize, cosine: f64, sine: f64) {
+    debug_assert!(a < b);
+    let (head, tail) = matrix.split_at_mut(b * stride);
+    let first = &mut head[a * stride..(a + 1) * stride];
+    let second = &mut tail[..stride];
+    for (x, y) in first.iter_mut().zip(second.iter_mut()) {
+        let (u, v) = (*x, *y);
+        *x = cosine * u + sine * v;
+        *y = -sine * u + cosine * v;
+    }
+}

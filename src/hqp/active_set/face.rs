@@ -1,0 +1,268 @@
+//! A face of the primal method: its working set, the Householder QR of the
+//! working normals (updated in place as rows come and go) and the
+//! minimum-norm least-squares step to the face optimum.
+
+use super::row_state::{Bound, RowState};
+use super::{dense, ActiveSet, DEPENDENCE};
+
+/// Rank tolerance of a face least-squares problem, relative to the largest
+/// row norm of its matrix.
+const FACE_RANK: f64 = 1e-11;
+
+/// The primal method's working set: hard rows at a bound, active soft rows.
+pub(super) struct WorkingSet {
+    /// Hard working rows (list indices), in the order of `factor`'s columns.
+    pub(super) hard: Vec<usize>,
+    /// Leading hard rows whose factorisation in `factor` is valid.
+    pub(super) factored: usize,
+    /// Active soft rows (list indices).
+    pub(super) soft: Vec<usize>,
+    /// Signed working normals and their Householder QR (columns × k).
+    pub(super) factor: Vec<f64>,
+    pub(super) tau: Vec<f64>,
+}
+
+impl WorkingSet {
+    /// Room for `total_rows` rows over at most n coordinates; `wide` is the
+    /// length of the reflector scales.
+    pub(super) fn new(n: usize, total_rows: usize, wide: usize) -> Self {
+        Self {
+            hard: Vec::with_capacity(total_rows),
+            factored: 0,
+            soft: Vec::with_capacity(total_rows),
+            factor: vec![0.0; n * total_rows.max(n)],
+            tau: vec![0.0; wide],
+        }
+    }
+
+    /// Empties the working set.
+    pub(super) fn clear(&mut self) {
+        self.hard.clear();
+        self.factored = 0;
+        self.soft.clear();
+    }
+}
+
+/// Scratch of a face solve (minimum-norm least squares on the working
+/// set's null space) and of the multipliers.
+pub(super) struct FaceWork {
+    /// `[M; soft normals]`, then times Q.
+    stacked: Vec<f64>,
+    residual: Vec<f64>,
+    /// Transposed face matrix and its QR.
+    t_factor: Vec<f64>,
+    t_tau: Vec<f64>,
+    t_permutation: Vec<usize>,
+    /// QR of the trapezoidal factor for rank-deficient faces.
+    s_factor: Vec<f64>,
+    s_tau: Vec<f64>,
+    s_permutation: Vec<usize>,
+    permuted: Vec<f64>,
+    /// Step from z to the face optimum.
+    pub(super) step: Vec<f64>,
+    pub(super) gradient: Vec<f64>,
+    pub(super) lambda: Vec<f64>,
+    pub(super) scratch: Vec<f64>,
+}
+
+impl FaceWork {
+    /// Buffers for faces of at most `stacked_rows` least-squares rows
+    /// (objective rows plus soft rows) over at most n coordinates.
+    pub(super) fn new(n: usize, stacked_rows: usize, wide: usize) -> Self {
+        Self {
+            stacked: vec![0.0; stacked_rows * n],
+            residual: vec![0.0; stacked_rows],
+            t_factor: vec![0.0; n * stacked_rows],
+            t_tau: vec![0.0; wide],
+            t_permutation: vec![0; stacked_rows],
+            s_factor: vec![0.0; stacked_rows * n.min(stacked_rows)],
+            s_tau: vec![0.0; wide],
+            s_permutation: vec![0; wide],
+            permuted: vec![0.0; stacked_rows],
+            step: vec![0.0; n],
+            gradient: vec![0.0; n],
+            lambda: vec![0.0; wide],
+            scratch: vec![0.0; wide],
+        }
+    }
+}
+
+impl ActiveSet {
+    /// Householder QR of the working normals (signed: `n·z ≤ h` form, so
+    /// the multipliers solve G λ = −∇f, λ ≥ 0), updated in place: the
+    /// columns before `factored` are still valid (a Householder QR of a
+    /// column prefix does not depend on later columns), so appending a row
+    /// costs O(columns · k) and releasing row p refactors only the columns
+    /// after p. A row whose normal lies in the span of the earlier ones
+    /// leaves the working set and is set aside (`Ignored`: its value moves
+    /// with the working rows, so it stays as met as it is now).
+    /// Returns the working-set size.
+    pub(super) fn factor_working(&mut self, columns: usize) -> usize {
+        let n = self.n;
+        let mut position = self.working.factored.min(self.working.hard.len());
+        while position < self.working.hard.len() {
+            let i = self.working.hard[position];
+            let sign = if self.list.state[i] == RowState::Active(Bound::Upper) {
+                1.0
+            } else {
+                -1.0
+            };
+            let (done, rest) = self.working.factor.split_at_mut(position * columns);
+            let column = &mut rest[..columns];
+            for (value, normal) in column
+                .iter_mut()
+                .zip(&self.list.normals[i * n..i * n + columns])
+            {
+                *value = sign * normal;
+            }
+            for step in 0..position {
+                let tail = &done[step * columns + step + 1..(step + 1) * columns];
+                dense::apply_reflector(tail, self.working.tau[step], &mut column[step..]);
+            }
+            let remaining = if position < columns {
+                dense::dot(&column[position..], &column[position..]).sqrt()
+            } else {
+                0.0
+            };
+            if remaining.is_nan() || remaining <= DEPENDENCE * self.list.normal_norms[i] {
+                self.list.state[i] = RowState::Ignored;
+                self.working.hard.remove(position);
+                continue;
+            }
+            self.working.tau[position] = dense::make_reflector(&mut column[position..]);
+            position += 1;
+        }
+        self.working.factored = self.working.hard.len();
+        self.working.factored
+    }
+
+    /// The step from z to the optimum of the current face (working rows
+    /// fixed, soft rows active) into `step`, with the working set factored
+    /// by [`factor_working`](Self::factor_working) (`k` rows). Returns false
+    /// on non-finite numbers.
+    pub(super) fn face_step(&mut self, columns: usize, k: usize) -> bool {
+        let n = self.n;
+        let m = self.objective.rows;
+        let soft_rows = self.working.soft.len();
+        let stacked_rows = m + soft_rows;
+        // [M; soft normals] and the residual at z.
+        let mut reference: f64 = 0.0;
+        for column in 0..columns {
+            let target = &mut self.face.stacked[column * stacked_rows..(column + 1) * stacked_rows];
+            target[..m].copy_from_slice(&self.objective.matrix[column * m..(column + 1) * m]);
+            for (value, &i) in target[m..].iter_mut().zip(&self.working.soft) {
+                *value = self.list.normals[i * n + column];
+            }
+        }
+        for row in 0..m {
+            let mut norm = 0.0;
+            let mut product = 0.0;
+            for column in 0..columns {
+                let entry = self.objective.matrix[row + column * m];
+                norm += entry * entry;
+                product += entry * self.z[column];
+            }
+            reference = reference.max(norm);
+            self.face.residual[row] = self.objective.target[row] - product;
+        }
+        for (offset, &i) in self.working.soft.iter().enumerate() {
+            let row = self.list.rows[i];
+            let bound = if self.list.state[i] == RowState::Active(Bound::Upper) {
+                row.upper
+            } else {
+                row.lower
+            };
+            self.face.residual[m + offset] = bound - self.list.values[i];
+            reference = reference.max(self.list.normal_norms[i] * self.list.normal_norms[i]);
+        }
+        // p = Q₂ q, q = minimum-norm solution of (A Q₂) q ≈ residual.
+        dense::apply_reflectors_right(
+            &mut self.face.stacked,
+            stacked_rows,
+            stacked_rows,
+            columns,
+            &self.working.factor,
+            columns,
+            &self.working.tau,
+            k,
+            &mut self.face.scratch,
+        );
+        let threshold = FACE_RANK * reference.sqrt();
+        self.face_least_squares(stacked_rows, k, columns, threshold);
+        self.face.step[..columns]
+            .iter()
+            .all(|value| value.is_finite())
+    }
+
+    /// Minimum-norm solution q of `B₂ q ≈ residual`, B₂ = columns k.. of
+    /// `stacked` (`rows` rows); writes `step = Q [0; q]`.
+    fn face_least_squares(&mut self, rows: usize, k: usize, columns: usize, threshold: f64) {
+        let width = columns - k;
+        self.face.step[..columns].fill(0.0);
+        if width == 0 || rows == 0 {
+            return;
+        }
+        // T = B₂ᵀ (width × rows), leading dimension width.
+        for row in 0..rows {
+            for column in 0..width {
+                self.face.t_factor[column + row * width] =
+                    self.face.stacked[row + (k + column) * rows];
+            }
+        }
+        let rank = dense::householder_qr(
+            &mut self.face.t_factor,
+            width,
+            width,
+            rows,
+            true,
+            threshold,
+            &mut self.face.t_permutation,
+            &mut self.face.t_tau,
+        );
+        for position in 0..rows {
+            self.face.permuted[position] = self.face.residual[self.face.t_permutation[position]];
+        }
+        let solution = &mut self.face.step[k..columns];
+        if rank == rows {
+            solution[..rank].copy_from_slice(&self.face.permuted[..rank]);
+            dense::solve_upper_transposed(&self.face.t_factor, width, rank, &mut solution[..rank]);
+        } else if rank > 0 {
+            for column in 0..rank {
+                for row in 0..rows {
+                    self.face.s_factor[row + column * rows] = if row >= column {
+                        self.face.t_factor[column + row * width]
+                    } else {
+                        0.0
+                    };
+                }
+            }
+            dense::householder_qr(
+                &mut self.face.s_factor,
+                rows,
+                rows,
+                rank,
+                false,
+                0.0,
+                &mut self.face.s_permutation,
+                &mut self.face.s_tau,
+            );
+            let work = &mut self.face.permuted[..rows];
+            for step in 0..rank {
+                let tail = &self.face.s_factor[step * rows + step + 1..step * rows + rows];
+                dense::apply_reflector(tail, self.face.s_tau[step], &mut work[step..]);
+            }
+            dense::solve_upper(&self.face.s_factor, rows, rank, work);
+            solution[..rank].copy_from_slice(&work[..rank]);
+        }
+        for step in (0..rank).rev() {
+            let tail = &self.face.t_factor[step * width + step + 1..step * width + width];
+            dense::apply_reflector(tail, self.face.t_tau[step], &mut solution[step..]);
+        }
+        // p = Q [0; q]
+        let p = &mut self.face.step[..columns];
+        for step in (0..k).rev() {
+            let tail = &self.working.factor[step * columns + step + 1..(step + 1) * columns];
+            dense::apply_reflector(tail, self.working.tau[step], &mut p[step..]);
+        }
+    }
+}
