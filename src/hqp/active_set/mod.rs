@@ -40,7 +40,7 @@ mod primal;
 mod row_state;
 mod rows;
 
-pub(crate) use self::row_state::{Role, RowHint};
+pub(crate) use self::row_state::{Bound, Role, RowHint};
 pub(crate) use self::rows::Row;
 
 use self::dual::DualFactors;
@@ -88,7 +88,7 @@ pub(crate) struct Outcome {
 }
 
 impl Outcome {
-    fn failed(iterations: u32) -> Self {
+    pub(crate) fn failed(iterations: u32) -> Self {
         Self {
             status: Status::Failed,
             iterations,

@@ -1,0 +1,246 @@
+//! The QPs of a level as the dense active-set solvers see them: the rows
+//! they list, with which bounds, tolerances and warm-start hints, and the
+//! check of their answers.
+
+use nalgebra::DVector;
+
+use super::held::{is_active, row_tolerance};
+use super::{OwnRows, Problem};
+use crate::hqp::active_set::{ActiveSet, Limits, Outcome, Role, Row, Space, Status};
+use crate::hqp::dense;
+use crate::hqp::warm_start::{QpSolverKind, WarmStart};
+
+/// Iteration limit of an active-set solve, per coordinate and row of the
+/// QP (plus a constant): above what a cold solve takes (at most about one
+/// per coordinate and row seen), it only stops cycling, after which Clarabel
+/// solves the QP.
+const ACTIVE_SET_ITERATIONS: usize = 2;
+
+/// An active-set QP stops once no row is violated by more than this
+/// fraction of its row tolerance (the rows are already widened by one row
+/// tolerance, and an answer is accepted within two).
+const TERMINATION: f64 = 1e-2;
+
+/// The objective of a primal active-set solve.
+#[derive(Clone, Copy)]
+pub(crate) enum PrimalObjective {
+    /// The level's least-squares objective through the first `rank`
+    /// rotated basis columns.
+    Level { rank: usize },
+    /// `½‖x₀ + Z z‖²`, the final regularization.
+    MinimumNorm,
+}
+
+/// The active-set solvers and the scratch of listing their rows.
+pub(crate) struct ActiveSetQps {
+    solver: ActiveSet,
+    /// Row values at x₀ and objective scratch, length of the largest row
+    /// count.
+    scratch: Vec<f64>,
+}
+
+impl ActiveSetQps {
+    /// Solvers for x ∈ Rⁿ, at most `total_rows` inequality rows in all and
+    /// `max_level_rows` in one of `levels` levels, at most
+    /// `max_equality_rows` equality rows in one level.
+    pub(crate) fn new(
+        n: usize,
+        total_rows: usize,
+        max_level_rows: usize,
+        max_equality_rows: usize,
+        levels: usize,
+    ) -> Self {
+        Self {
+            // The regularization's objective has one row per remaining
+            // degree of freedom, up to n.
+            solver: ActiveSet::new(n, n, total_rows, max_level_rows, levels),
+            scratch: vec![0.0; max_level_rows.max(max_equality_rows)],
+        }
+    }
+
+    /// `min ½‖z‖²` over basis columns `first..first + columns` around the
+    /// least-squares point with the dual solver; the answer goes to `trial`
+    /// once it passes [`ActiveSet::verify`].
+    pub(crate) fn run_dual(
+        &mut self,
+        problem: &Problem,
+        own: OwnRows,
+        first: usize,
+        columns: usize,
+        memory: &mut WarmStart,
+        trial: &mut DVector<f64>,
+    ) -> Outcome {
+        // The minimum-norm level's held set must contain x₀, as in the
+        // Clarabel path.
+        let contain_point = own == OwnRows::Skip;
+        if !self.list_rows(problem, own, contain_point, memory, QpSolverKind::Dual) {
+            return Outcome::failed(0);
+        }
+        let limits = self.limits(columns, problem);
+        let space = Space {
+            levels: problem.levels,
+            basis: problem.subspace.basis.as_slice(),
+            first,
+            columns,
+            base: problem.candidate.as_slice(),
+            reference: None,
+        };
+        let outcome = self.solver.solve_proximal(&space, &limits);
+        if outcome.status != Status::Optimal {
+            return outcome;
+        }
+        if !self.solver.verify(&space) {
+            return Outcome::failed(outcome.iterations);
+        }
+        trial.copy_from_slice(self.solver.solution());
+        memory.remember_working_set(problem.index, QpSolverKind::Dual, &self.solver);
+        outcome
+    }
+
+    /// The level's least-squares QP (own rows skipped or elastic), or the
+    /// final minimum-norm QP, over all current coordinates around x₀ with
+    /// the primal solver; the answer goes to `trial`.
+    pub(crate) fn run_primal(
+        &mut self,
+        problem: &Problem,
+        objective: PrimalObjective,
+        own: OwnRows,
+        memory: &mut WarmStart,
+        trial: &mut DVector<f64>,
+    ) -> Outcome {
+        let columns = problem.subspace.freedom;
+        if !self.list_rows(problem, own, true, memory, QpSolverKind::Primal) {
+            return Outcome::failed(0);
+        }
+        let rows = match objective {
+            PrimalObjective::Level { rank } => rank,
+            PrimalObjective::MinimumNorm => columns,
+        };
+        let Some((matrix, target)) = self.solver.objective_mut(rows, columns) else {
+            return Outcome::failed(0);
+        };
+        match objective {
+            PrimalObjective::Level { rank } => {
+                let equality_rows = problem.levels[problem.index].equality_rows();
+                problem.least_squares.write_objective(
+                    equality_rows,
+                    rank,
+                    matrix,
+                    target,
+                    &mut self.scratch,
+                );
+            }
+            PrimalObjective::MinimumNorm => problem
+                .least_squares
+                .write_minimum_norm_objective(columns, matrix, target),
+        }
+        let limits = self.limits(columns, problem);
+        let space = Space {
+            levels: problem.levels,
+            basis: problem.subspace.basis.as_slice(),
+            first: 0,
+            columns,
+            base: problem.subspace.point.as_slice(),
+            reference: memory.point(problem.index),
+        };
+        let outcome = self.solver.solve_least_squares(&space, &limits);
+        let verified = outcome.status == Status::Optimal && self.solver.verify(&space);
+        // A failed solve leaves no answer to start the next one from.
+        memory.forget_point(problem.index);
+        if outcome.status != Status::Optimal {
+            return outcome;
+        }
+        if !verified {
+            return Outcome::failed(outcome.iterations);
+        }
+        trial.copy_from_slice(self.solver.solution());
+        memory.remember_working_set(problem.index, QpSolverKind::Primal, &self.solver);
+        memory.remember_point(problem.index, trial);
+        outcome
+    }
+
+    /// Lists the rows of an active-set QP: held rows of the held levels
+    /// (widened by their tolerance; with `contain_point` also widened to
+    /// contain x₀) and, unless `own` is `Skip`, the level's own rows
+    /// (`Hard`: widened, `Elastic`: exact and soft), with the hints of
+    /// `solver`'s QP of this level. Returns false if a buffer is too small.
+    fn list_rows(
+        &mut self,
+        problem: &Problem,
+        own: OwnRows,
+        contain_point: bool,
+        memory: &WarmStart,
+        solver: QpSolverKind,
+    ) -> bool {
+        let tolerance = problem.settings.feasibility_tolerance;
+        let n = problem.subspace.n;
+        let held = problem.held;
+        let hints = memory.hints(problem.index, solver);
+        self.solver.clear();
+        let last = problem.listed_levels(own);
+        for (level_index, level) in problem.levels.iter().enumerate().take(last) {
+            let rows = level.inequality_rows();
+            if rows == 0 {
+                continue;
+            }
+            let own_level = level_index >= held.count();
+            if contain_point && !own_level {
+                dense::multiply(
+                    level.inequality_matrix.as_slice(),
+                    rows,
+                    problem.subspace.point.as_slice(),
+                    n,
+                    &mut self.scratch,
+                    rows,
+                    rows,
+                    n,
+                    1,
+                );
+            }
+            let (lower_bounds, upper_bounds) = held.bounds(level_index, level);
+            for row in 0..rows {
+                let (lower, upper) = (lower_bounds[row], upper_bounds[row]);
+                if !is_active(lower, upper) {
+                    continue;
+                }
+                let margin = row_tolerance(tolerance, lower, upper);
+                let (lower, upper, role) = if own_level && own == OwnRows::Elastic {
+                    (lower, upper, Role::Soft)
+                } else {
+                    let (mut lower, mut upper) = (lower - margin, upper + margin);
+                    if contain_point && !own_level {
+                        // As in the Clarabel path: x₀ must be feasible.
+                        let value = self.scratch[row];
+                        lower = lower.min(value);
+                        upper = upper.max(value);
+                    }
+                    (lower, upper, Role::Hard)
+                };
+                let pushed = self.solver.push_row(Row {
+                    level: level_index,
+                    row,
+                    lower,
+                    upper,
+                    role,
+                    norm: held.row_norm(level_index, row),
+                    tolerance: TERMINATION * margin,
+                    margin,
+                    tight: 2.0 * margin,
+                    hint: hints[level_index][row],
+                });
+                if !pushed {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    fn limits(&self, columns: usize, problem: &Problem) -> Limits {
+        let rows = self.solver.rows().len();
+        Limits {
+            rank_tolerance: problem.settings.rank_tolerance,
+            max_iterations: (ACTIVE_SET_ITERATIONS * (columns + rows) + 20) as u32,
+        }
+    }
+}

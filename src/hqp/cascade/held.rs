@@ -1,0 +1,249 @@
+//! The held set: every solved level's inequality rows, kept inside their
+//! bounds shifted by the level's optimal slack, and the row check that
+//! decides whether a point meets them.
+
+use nalgebra::DVector;
+
+use super::{OwnRows, Problem};
+use crate::hqp::validate::LevelShape;
+use crate::hqp::{dense, Level};
+
+/// The held bounds of the solved levels and the norm of every inequality
+/// row.
+pub(crate) struct HeldRows {
+    /// Held bounds `l − w*`, `u − w*` of each solved level's inequality rows.
+    lower: Vec<DVector<f64>>,
+    upper: Vec<DVector<f64>>,
+    /// Levels `0..count` have their inequality rows in the held set.
+    count: usize,
+    /// Euclidean norm of every inequality row of every level.
+    row_norms: Vec<Vec<f64>>,
+}
+
+/// Counts of rows violated at a point.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Violations {
+    /// Violated rows.
+    pub(crate) total: usize,
+    /// Violated rows that were not flagged yet.
+    pub(crate) new: usize,
+}
+
+impl HeldRows {
+    /// An empty held set for levels of the given shapes.
+    pub(crate) fn new(shapes: &[LevelShape]) -> Self {
+        Self {
+            lower: shapes
+                .iter()
+                .map(|s| DVector::zeros(s.inequality_rows))
+                .collect(),
+            upper: shapes
+                .iter()
+                .map(|s| DVector::zeros(s.inequality_rows))
+                .collect(),
+            count: 0,
+            row_norms: shapes
+                .iter()
+                .map(|s| vec![0.0; s.inequality_rows])
+                .collect(),
+        }
+    }
+
+    /// Empties the held set and computes the row norms of `levels`.
+    pub(crate) fn reset(&mut self, levels: &[Level]) {
+        self.count = 0;
+        for (norms, level) in self.row_norms.iter_mut().zip(levels) {
+            let matrix = &level.inequality_matrix;
+            norms.fill(0.0);
+            let rows = matrix.nrows();
+            if rows > 0 {
+                for column in matrix.as_slice().chunks_exact(rows) {
+                    for (norm, value) in norms.iter_mut().zip(column) {
+                        *norm += value * value;
+                    }
+                }
+            }
+            for norm in norms.iter_mut() {
+                *norm = norm.sqrt();
+            }
+        }
+    }
+
+    /// Number of levels whose rows are held (`0..count`).
+    pub(crate) fn count(&self) -> usize {
+        self.count
+    }
+
+    /// ‖c‖ of inequality row `row` of level `level`.
+    pub(crate) fn row_norm(&self, level: usize, row: usize) -> f64 {
+        self.row_norms[level][row]
+    }
+
+    /// The held bounds of row `row` of the held level `level`.
+    pub(crate) fn held_bounds(&self, level: usize, row: usize) -> (f64, f64) {
+        (self.lower[level][row], self.upper[level][row])
+    }
+
+    /// The bounds a QP of the level being solved meets for the rows of
+    /// level `level_index`: held ones for a held level, else the level's own.
+    pub(crate) fn bounds<'a>(
+        &'a self,
+        level_index: usize,
+        level: &'a Level,
+    ) -> (&'a DVector<f64>, &'a DVector<f64>) {
+        if level_index < self.count {
+            (&self.lower[level_index], &self.upper[level_index])
+        } else {
+            (&level.inequality_lower, &level.inequality_upper)
+        }
+    }
+
+    /// Records the slack of level `index` at x₀ (`point`) and adds its
+    /// inequality rows to the held set. Returns (‖w*‖, whether the slack is
+    /// zero within tolerance). `values` is scratch of at least the level's
+    /// row counts.
+    pub(crate) fn hold(
+        &mut self,
+        level: &Level,
+        index: usize,
+        point: &DVector<f64>,
+        tolerance: f64,
+        values: &mut [f64],
+    ) -> (f64, bool) {
+        let n = point.len();
+        let mut squared = 0.0;
+        let mut met = true;
+        let rows = level.equality_rows();
+        if rows > 0 {
+            dense::multiply(
+                level.equality_matrix.as_slice(),
+                rows,
+                point.as_slice(),
+                n,
+                values,
+                rows,
+                rows,
+                n,
+                1,
+            );
+            for (row, &value) in values[..rows].iter().enumerate() {
+                let target = level.equality_target[row];
+                let residual = value - target;
+                squared += residual * residual;
+                met &= residual.abs() <= 2.0 * tolerance * target.abs().max(1.0);
+            }
+        }
+        let rows = level.inequality_rows();
+        if rows > 0 {
+            dense::multiply(
+                level.inequality_matrix.as_slice(),
+                rows,
+                point.as_slice(),
+                n,
+                values,
+                rows,
+                rows,
+                n,
+                1,
+            );
+            for (row, &value) in values[..rows].iter().enumerate() {
+                let lower = level.inequality_lower[row];
+                let upper = level.inequality_upper[row];
+                // w* such that l ≤ C x + w* ≤ u with the smallest |w*|.
+                let slack = if value < lower {
+                    lower - value
+                } else if value > upper {
+                    upper - value
+                } else {
+                    0.0
+                };
+                squared += slack * slack;
+                met &= slack.abs() <= 2.0 * row_tolerance(tolerance, lower, upper);
+                self.lower[index][row] = lower - slack;
+                self.upper[index][row] = upper - slack;
+            }
+        }
+        self.count = index + 1;
+        (squared.sqrt(), met)
+    }
+}
+
+impl Problem<'_> {
+    /// Number of levels whose inequality rows enter a QP of this level:
+    /// the held ones, plus the level itself unless `own` is `Skip`.
+    pub(crate) fn listed_levels(&self, own: OwnRows) -> usize {
+        if own == OwnRows::Skip {
+            self.held.count()
+        } else {
+            self.index + 1
+        }
+    }
+
+    /// Flags (in `flags`, per level and row) every active row of the
+    /// listed levels that `x` violates by more than twice its row
+    /// tolerance. QP rows are widened by one row tolerance, so QP answers
+    /// do not trip this check through the solver's own round-off. `values`
+    /// is scratch of at least the largest inequality row count.
+    pub(crate) fn flag_violations(
+        &self,
+        own: OwnRows,
+        x: &DVector<f64>,
+        flags: &mut [Vec<bool>],
+        values: &mut [f64],
+    ) -> Violations {
+        let n = x.len();
+        let tolerance = self.settings.feasibility_tolerance;
+        let mut result = Violations::default();
+        let last = self.listed_levels(own);
+        for (level_index, level) in self.levels.iter().enumerate().take(last) {
+            let rows = level.inequality_rows();
+            if rows == 0 {
+                continue;
+            }
+            let (lower, upper) = self.held.bounds(level_index, level);
+            dense::multiply(
+                level.inequality_matrix.as_slice(),
+                rows,
+                x.as_slice(),
+                n,
+                values,
+                rows,
+                rows,
+                n,
+                1,
+            );
+            let flags = &mut flags[level_index];
+            for row in 0..rows {
+                let value = values[row];
+                let margin = 2.0 * row_tolerance(tolerance, lower[row], upper[row]);
+                if value < lower[row] - margin || value > upper[row] + margin {
+                    result.total += 1;
+                    if !flags[row] {
+                        flags[row] = true;
+                        result.new += 1;
+                    }
+                }
+            }
+        }
+        result
+    }
+}
+
+/// Round-off allowance of an inequality row: the feasibility tolerance,
+/// relative to the row's bounds once they exceed 1 in magnitude (the
+/// solver's residuals scale with the data).
+pub(crate) fn row_tolerance(tolerance: f64, lower: f64, upper: f64) -> f64 {
+    let mut scale: f64 = 1.0;
+    if lower.is_finite() {
+        scale = scale.max(lower.abs());
+    }
+    if upper.is_finite() {
+        scale = scale.max(upper.abs());
+    }
+    tolerance * scale
+}
+
+/// A row with at least one finite bound constrains x.
+pub(crate) fn is_active(lower: f64, upper: f64) -> bool {
+    lower.is_finite() || upper.is_finite()
+}

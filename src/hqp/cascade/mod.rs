@@ -1,0 +1,484 @@
+//! The cascade: the levels solved in priority order, each in the freedom
+//! the ones above leave, by least squares when that is enough and by QPs
+//! (active set first, Clarabel as the fallback or when asked for) when it
+//! is not; then the final minimum-norm level. See the module docs of
+//! [`hqp`](crate::hqp) for the algorithm.
+
+mod active_set_qps;
+mod held;
+mod least_squares;
+mod subspace;
+
+use std::time::Instant;
+
+use nalgebra::DVector;
+
+use self::active_set_qps::{ActiveSetQps, PrimalObjective};
+pub(crate) use self::held::{is_active, row_tolerance, HeldRows};
+use self::least_squares::LeastSquares;
+use self::subspace::Subspace;
+use super::active_set::Status;
+use super::clarabel_path::ClarabelPath;
+use super::validate::LevelShape;
+use super::warm_start::WarmStart;
+use super::{HqpSettings, Level, LevelMethod, LevelReport, LevelStatus, QpSolver};
+
+/// How the level's own inequality rows enter a QP.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum OwnRows {
+    /// Not at all (equality-only level, final regularisation).
+    Skip,
+    /// As hard rows, widened by the feasibility tolerance.
+    Hard,
+    /// With one slack w per row in the objective.
+    Elastic,
+}
+
+/// What the QPs of one level are built from: the levels, the cascade's
+/// state and the level's least squares.
+pub(crate) struct Problem<'a> {
+    pub(crate) levels: &'a [Level],
+    /// The level being solved (L for the final minimum-norm level).
+    pub(crate) index: usize,
+    pub(crate) held: &'a HeldRows,
+    pub(crate) subspace: &'a Subspace,
+    pub(crate) least_squares: &'a LeastSquares,
+    /// The level's least-squares point (x₀ for an equality-free level, the
+    /// minimum-norm point for the final level), length n.
+    pub(crate) candidate: &'a DVector<f64>,
+    pub(crate) settings: &'a HqpSettings,
+}
+
+/// Result of one level inside the cascade.
+pub(crate) struct LevelOutcome {
+    pub(crate) report: LevelReport,
+    /// The level's slack is zero within tolerance.
+    pub(crate) met: bool,
+}
+
+/// Bookkeeping of the QPs of one level.
+#[derive(Clone, Copy, Debug, Default)]
+struct QpStats {
+    active_set_iterations: u32,
+    clarabel_iterations: u32,
+    active_set: bool,
+    clarabel: bool,
+    fallback: bool,
+}
+
+impl QpStats {
+    fn solver(&self) -> QpSolver {
+        if self.fallback {
+            QpSolver::ClarabelFallback
+        } else if self.clarabel {
+            QpSolver::Clarabel
+        } else if self.active_set {
+            QpSolver::ActiveSet
+        } else {
+            QpSolver::None
+        }
+    }
+
+    fn iterations(&self) -> u32 {
+        self.active_set_iterations + self.clarabel_iterations
+    }
+}
+
+/// What the solved levels leave and the current level's least squares.
+struct CascadeState {
+    subspace: Subspace,
+    held: HeldRows,
+    least_squares: LeastSquares,
+    /// The level's optimum candidate: its least-squares point, then its QP
+    /// answer; length n.
+    candidate: DVector<f64>,
+}
+
+impl CascadeState {
+    fn problem<'a>(
+        &'a self,
+        levels: &'a [Level],
+        index: usize,
+        settings: &'a HqpSettings,
+    ) -> Problem<'a> {
+        Problem {
+            levels,
+            index,
+            held: &self.held,
+            subspace: &self.subspace,
+            least_squares: &self.least_squares,
+            candidate: &self.candidate,
+            settings,
+        }
+    }
+}
+
+/// State, solvers and scratch of the cascade; separate from the levels so
+/// that borrowing the (read-only) levels and the (mutable) buffers never
+/// clash.
+pub(crate) struct Cascade {
+    state: CascadeState,
+    active_set: ActiveSetQps,
+    clarabel: ClarabelPath,
+    /// Solve every QP with Clarabel.
+    pub(crate) use_clarabel: bool,
+    memory: WarmStart,
+    /// A QP's answer, length n.
+    trial: DVector<f64>,
+    /// Row values, length max(n, all row counts).
+    values: Vec<f64>,
+}
+
+impl Cascade {
+    /// Buffers for x ∈ Rⁿ and levels of the given shapes.
+    pub(crate) fn new(n: usize, shapes: &[LevelShape], settings: &HqpSettings) -> Self {
+        let max_equality_rows = shapes.iter().map(|s| s.equality_rows).max().unwrap_or(0);
+        let max_inequality_rows = shapes.iter().map(|s| s.inequality_rows).max().unwrap_or(0);
+        let total_inequality_rows: usize = shapes.iter().map(|s| s.inequality_rows).sum();
+        let values_length = n.max(max_equality_rows).max(max_inequality_rows);
+        Self {
+            state: CascadeState {
+                subspace: Subspace::new(n),
+                held: HeldRows::new(shapes),
+                least_squares: LeastSquares::new(n, max_equality_rows),
+                candidate: DVector::zeros(n),
+            },
+            active_set: ActiveSetQps::new(
+                n,
+                total_inequality_rows,
+                max_inequality_rows,
+                max_equality_rows,
+                shapes.len(),
+            ),
+            clarabel: ClarabelPath::new(n, shapes, settings),
+            use_clarabel: false,
+            memory: WarmStart::new(n, shapes),
+            trial: DVector::zeros(n),
+            values: vec![0.0; values_length],
+        }
+    }
+
+    /// x₀: after the last level (and the final one), the solution.
+    pub(crate) fn point(&self) -> &DVector<f64> {
+        &self.state.subspace.point
+    }
+
+    /// Starts a solve: x₀ = 0, Z = I, nothing held.
+    pub(crate) fn reset(&mut self, levels: &[Level]) {
+        self.state.subspace.reset();
+        self.state.held.reset(levels);
+    }
+
+    /// Solves level `index` (all levels above it solved) and holds it.
+    pub(crate) fn solve_level(
+        &mut self,
+        levels: &[Level],
+        index: usize,
+        settings: &HqpSettings,
+    ) -> LevelOutcome {
+        let start = Instant::now();
+        let level = &levels[index];
+        let has_equalities = level.equality_rows() > 0;
+        let has_inequalities = (0..level.inequality_rows())
+            .any(|row| is_active(level.inequality_lower[row], level.inequality_upper[row]));
+
+        let mut method = LevelMethod::Trivial;
+        let mut rank = 0;
+        let state = &mut self.state;
+        if has_equalities && state.subspace.freedom > 0 {
+            rank = state.least_squares.solve(
+                level,
+                &mut state.subspace,
+                settings,
+                &mut state.candidate,
+            );
+            method = LevelMethod::LeastSquares;
+        } else {
+            state.candidate.copy_from(&state.subspace.point);
+        }
+
+        self.clarabel.clear_working(index + 1);
+        let own = if has_inequalities {
+            OwnRows::Hard
+        } else {
+            OwnRows::Skip
+        };
+        let problem = self.state.problem(levels, index, settings);
+        let violated = problem.flag_violations(
+            own,
+            problem.candidate,
+            self.clarabel.working_mut(),
+            &mut self.values,
+        );
+
+        let mut status = LevelStatus::Optimal;
+        let mut accepted = true;
+        let mut stats = QpStats::default();
+        if violated.total > 0 && self.state.subspace.freedom > 0 {
+            method = LevelMethod::QuadraticProgram;
+            let solved;
+            (status, solved) = self.solve_level_qps(levels, index, rank, own, settings, &mut stats);
+            if solved {
+                self.state.candidate.copy_from(&self.trial);
+            } else {
+                accepted = false;
+            }
+        }
+
+        let state = &mut self.state;
+        if accepted {
+            state.subspace.point.copy_from(&state.candidate);
+            if rank > 0 {
+                state.subspace.keep_null_space(rank);
+            }
+        }
+        let (slack_norm, met) = state.held.hold(
+            level,
+            index,
+            &state.subspace.point,
+            settings.feasibility_tolerance,
+            &mut self.values,
+        );
+        LevelOutcome {
+            report: LevelReport {
+                status,
+                method,
+                iterations: stats.iterations(),
+                solver: stats.solver(),
+                active_set_iterations: stats.active_set_iterations,
+                clarabel_iterations: stats.clarabel_iterations,
+                solve_time: start.elapsed(),
+                slack_norm,
+            },
+            met,
+        }
+    }
+
+    /// The QPs of a level whose least-squares point violates a row: for an
+    /// equality-only level, the least-squares QP under the held rows; for a
+    /// level with inequalities (`own` = `Hard`), first the feasibility QP
+    /// and, only if that is infeasible, the elastic QP. Returns the status
+    /// and whether `trial` holds a usable answer.
+    fn solve_level_qps(
+        &mut self,
+        levels: &[Level],
+        index: usize,
+        rank: usize,
+        own: OwnRows,
+        settings: &HqpSettings,
+        stats: &mut QpStats,
+    ) -> (LevelStatus, bool) {
+        let last = self
+            .state
+            .problem(levels, index, settings)
+            .listed_levels(own);
+        self.clarabel.recall(&self.memory, index, last);
+        if own == OwnRows::Skip {
+            let status =
+                self.least_squares_stage(levels, index, rank, OwnRows::Skip, settings, stats);
+            return (status, status.is_usable());
+        }
+        // Zero slack is possible only inside the least-squares optimal set;
+        // look there first, as a hard-constrained QP (closest point to the
+        // least-squares point), and solve the elastic QP only if that one
+        // is infeasible.
+        if self.state.subspace.freedom > rank {
+            let status = self.proximal_stage(levels, index, rank, settings, stats);
+            if status.is_usable() {
+                return (status, true);
+            }
+        }
+        let status =
+            self.least_squares_stage(levels, index, rank, OwnRows::Elastic, settings, stats);
+        (status, status.is_usable())
+    }
+
+    /// Final level `min ½‖x‖²` in the remaining freedom under all held
+    /// inequalities.
+    pub(crate) fn solve_regularization(
+        &mut self,
+        levels: &[Level],
+        settings: &HqpSettings,
+    ) -> LevelReport {
+        let start = Instant::now();
+        let mut report = LevelReport::not_solved();
+        report.status = LevelStatus::Optimal;
+        let state = &mut self.state;
+        if state.subspace.freedom == 0 {
+            report.solve_time = start.elapsed();
+            return report;
+        }
+        state
+            .least_squares
+            .minimum_norm(&state.subspace, &mut state.candidate);
+        report.method = LevelMethod::LeastSquares;
+
+        self.clarabel.clear_working(levels.len());
+        let index = self.state.held.count();
+        let problem = self.state.problem(levels, index, settings);
+        let violated = problem.flag_violations(
+            OwnRows::Skip,
+            problem.candidate,
+            self.clarabel.working_mut(),
+            &mut self.values,
+        );
+        if violated.total == 0 {
+            let state = &mut self.state;
+            state.subspace.point.copy_from(&state.candidate);
+            report.solve_time = start.elapsed();
+            return report;
+        }
+        report.method = LevelMethod::QuadraticProgram;
+        let last = problem.listed_levels(OwnRows::Skip);
+        self.clarabel.recall(&self.memory, index, last);
+        let mut stats = QpStats::default();
+        let status = self.minimum_norm_stage(levels, index, settings, &mut stats);
+        if status.is_usable() {
+            self.state.subspace.point.copy_from(&self.trial);
+        }
+        report.status = status;
+        report.solver = stats.solver();
+        report.active_set_iterations = stats.active_set_iterations;
+        report.clarabel_iterations = stats.clarabel_iterations;
+        report.iterations = stats.iterations();
+        report.solve_time = start.elapsed();
+        report
+    }
+
+    /// The feasibility QP of a level with inequality rows: the point of
+    /// the least-squares optimal set (the least-squares point plus the
+    /// basis columns `rank..freedom`) closest to the least-squares point
+    /// that meets every held and own row. The answer goes to `trial`;
+    /// `Infeasible` means the level's slack cannot be zero.
+    fn proximal_stage(
+        &mut self,
+        levels: &[Level],
+        index: usize,
+        rank: usize,
+        settings: &HqpSettings,
+        stats: &mut QpStats,
+    ) -> LevelStatus {
+        let problem = self.state.problem(levels, index, settings);
+        let columns = problem.subspace.freedom - rank;
+        if !self.use_clarabel {
+            let outcome = self.active_set.run_dual(
+                &problem,
+                OwnRows::Hard,
+                rank,
+                columns,
+                &mut self.memory,
+                &mut self.trial,
+            );
+            stats.active_set = true;
+            stats.active_set_iterations += outcome.iterations;
+            match outcome.status {
+                Status::Optimal => return LevelStatus::Optimal,
+                Status::Infeasible => return LevelStatus::Infeasible,
+                Status::Failed => stats.fallback = true,
+            }
+        }
+        stats.clarabel = true;
+        let (status, iterations) = self.clarabel.solve_proximal(
+            &problem,
+            rank,
+            columns,
+            &mut self.memory,
+            &mut self.trial,
+        );
+        stats.clarabel_iterations += iterations;
+        status
+    }
+
+    /// The level's least-squares QP over all current coordinates around
+    /// x₀ under the held rows, with the level's own rows elastic (`own` =
+    /// `Elastic`) or absent (`Skip`). The answer goes to `trial`.
+    fn least_squares_stage(
+        &mut self,
+        levels: &[Level],
+        index: usize,
+        rank: usize,
+        own: OwnRows,
+        settings: &HqpSettings,
+        stats: &mut QpStats,
+    ) -> LevelStatus {
+        let problem = self.state.problem(levels, index, settings);
+        if !self.use_clarabel {
+            let outcome = self.active_set.run_primal(
+                &problem,
+                PrimalObjective::Level { rank },
+                own,
+                &mut self.memory,
+                &mut self.trial,
+            );
+            stats.active_set = true;
+            stats.active_set_iterations += outcome.iterations;
+            if outcome.status == Status::Optimal {
+                return LevelStatus::Optimal;
+            }
+            stats.fallback = true;
+        }
+        stats.clarabel = true;
+        let (status, iterations) = self.clarabel.solve_least_squares(
+            &problem,
+            rank,
+            own,
+            &mut self.memory,
+            &mut self.trial,
+        );
+        stats.clarabel_iterations += iterations;
+        status
+    }
+
+    /// The final level's QP, `min ½‖x₀ + Z z‖²` under the held rows: the
+    /// dual active-set method around the minimum-norm point, then the
+    /// primal one from x₀, then Clarabel. The answer goes to `trial`.
+    fn minimum_norm_stage(
+        &mut self,
+        levels: &[Level],
+        index: usize,
+        settings: &HqpSettings,
+        stats: &mut QpStats,
+    ) -> LevelStatus {
+        let problem = self.state.problem(levels, index, settings);
+        if !self.use_clarabel {
+            // ½‖x₀ + Z z‖² is ½‖z'‖² around the minimum-norm point.
+            let freedom = problem.subspace.freedom;
+            let outcome = self.active_set.run_dual(
+                &problem,
+                OwnRows::Skip,
+                0,
+                freedom,
+                &mut self.memory,
+                &mut self.trial,
+            );
+            stats.active_set = true;
+            stats.active_set_iterations += outcome.iterations;
+            if outcome.status == Status::Optimal {
+                return LevelStatus::Optimal;
+            }
+            // The dual method has to decide feasibility, and at an
+            // ill-conditioned vertex (multipliers of 1e7) round-off can make
+            // it call this QP infeasible. x₀ meets every held row, so the
+            // primal method, which starts there and never has to decide, is
+            // the next try.
+            let outcome = self.active_set.run_primal(
+                &problem,
+                PrimalObjective::MinimumNorm,
+                OwnRows::Skip,
+                &mut self.memory,
+                &mut self.trial,
+            );
+            stats.active_set_iterations += outcome.iterations;
+            if outcome.status == Status::Optimal {
+                return LevelStatus::Optimal;
+            }
+            stats.fallback = true;
+        }
+        stats.clarabel = true;
+        let (status, iterations) =
+            self.clarabel
+                .solve_minimum_norm(&problem, &mut self.memory, &mut self.trial);
+        stats.clarabel_iterations += iterations;
+        status
+    }
+}
