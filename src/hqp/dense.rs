@@ -1,4 +1,4 @@
-//! Allocation-free dense kernels for the least-squares path of the cascade.
+//! Allocation-free dense kernels of the cascade and its active-set solvers.
 //!
 //! Every routine works on caller-owned, column-major slices with an explicit
 //! leading dimension (`stride`): element (row, column) lives at

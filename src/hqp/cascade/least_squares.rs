@@ -98,7 +98,7 @@ impl LeastSquares {
         }
         self.solve_coordinates(rows, rank);
         candidate.copy_from(&subspace.point);
-        add_columns(
+        dense::add_columns(
             candidate.as_mut_slice(),
             subspace.basis.as_slice(),
             n,
@@ -237,7 +237,7 @@ impl LeastSquares {
             );
         }
         candidate.copy_from(&subspace.point);
-        add_columns(
+        dense::add_columns(
             candidate.as_mut_slice(),
             basis,
             n,
@@ -316,16 +316,5 @@ impl LeastSquares {
     /// `Πᵀ (b − A x₀)`.
     pub(crate) fn permuted_target(&self) -> &[f64] {
         &self.permuted_target
-    }
-}
-
-/// `x += Σ_c coordinates[c] · basis[:, first_column + c]` for an n-row
-/// column-major basis.
-fn add_columns(x: &mut [f64], basis: &[f64], n: usize, first_column: usize, coordinates: &[f64]) {
-    for (offset, &coordinate) in coordinates.iter().enumerate() {
-        let start = (first_column + offset) * n;
-        for (value, entry) in x.iter_mut().zip(&basis[start..start + n]) {
-            *value += coordinate * entry;
-        }
     }
 }

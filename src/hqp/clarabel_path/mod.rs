@@ -303,7 +303,7 @@ impl ClarabelPath {
                 return (status, iterations);
             }
             trial.copy_from(&self.base);
-            add_columns(
+            dense::add_columns(
                 trial.as_mut_slice(),
                 problem.subspace.basis.as_slice(),
                 problem.subspace.n,
@@ -373,17 +373,6 @@ impl ClarabelPath {
                     role,
                 );
             }
-        }
-    }
-}
-
-/// `x += Σ_c coordinates[c] · basis[:, first_column + c]` for an n-row
-/// column-major basis.
-fn add_columns(x: &mut [f64], basis: &[f64], n: usize, first_column: usize, coordinates: &[f64]) {
-    for (offset, &coordinate) in coordinates.iter().enumerate() {
-        let start = (first_column + offset) * n;
-        for (value, entry) in x.iter_mut().zip(&basis[start..start + n]) {
-            *value += coordinate * entry;
         }
     }
 }
