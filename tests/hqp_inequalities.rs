@@ -162,7 +162,7 @@ fn non_finite_and_invalid_inputs_do_not_panic() {
 
     hqp.level_mut(0).inequality_lower[0] = -1.0;
     hqp.level_mut(1).equality_target = DVector::zeros(3); // shape change
-    assert_eq!(hqp.solve(), HqpStatus::Failed);
+    assert_eq!(hqp.solve(), HqpStatus::ShapeChanged);
     assert_eq!(
         hqp.input_issue().map(|issue| issue.kind),
         Some(InputIssueKind::ShapeChanged)
@@ -292,4 +292,59 @@ fn regularisation_picks_minimum_norm() {
     let (status, hqp) = solve(n, vec![Level::new("empty", n, 2, 2)]);
     assert_eq!(status, HqpStatus::Solved);
     assert_close(hqp.solution(), &[0.0, 0.0, 0.0], 0.0);
+}
+
+/// Clarabel-only solves limited to one interior-point iteration: every QP
+/// stops at its iteration limit, so a level that needs one fails.
+fn solve_with_failing_qps(n: usize, levels: Vec<Level>) -> (HqpStatus, HierarchicalQp) {
+    let settings = HqpSettings { max_iterations: 1, ..HqpSettings::default() };
+    let mut hqp = HierarchicalQp::new(n, levels, settings).expect("valid problem");
+    hqp.set_use_clarabel(true);
+    let status = hqp.solve();
+    (status, hqp)
+}
+
+#[test]
+fn numerical_failures_name_the_failed_level() {
+    // Level 0: x1 ≤ 1, met at x = 0 without a QP. Level 1 pulls to (2, 0)
+    // and needs a QP (its least-squares point breaks x1 ≤ 1), which fails:
+    // the level is skipped and x stays at the hard level's point, 0.
+    let n = 2;
+    let (status, hqp) = solve_with_failing_qps(
+        n,
+        vec![
+            level("limit", n, &[], &[(&[1.0, 0.0], -INFINITY, 1.0)]),
+            level("pull", n, &[(&[1.0, 0.0], 2.0), (&[0.0, 1.0], 0.0)], &[]),
+        ],
+    );
+    assert_eq!(status, HqpStatus::LevelFailed { level: 1 });
+    assert_eq!(hqp.reports()[0].status, LevelStatus::Optimal);
+    assert_eq!(hqp.reports()[1].status, LevelStatus::MaxIterations);
+    // A zero x is a valid answer here: it meets the hard level.
+    assert_close(hqp.solution(), &[0.0, 0.0], 0.0);
+
+    // The hard level itself needs a QP: x1 + x2 = 2 with x1 ≤ 0.5 (its
+    // least-squares point (1, 1) breaks the bound). Its failure makes x
+    // unusable, whatever the levels below do.
+    let (status, hqp) = solve_with_failing_qps(
+        n,
+        vec![
+            level("hard", n, &[(&[1.0, 1.0], 2.0)], &[(&[1.0, 0.0], -INFINITY, 0.5)]),
+            level("pull", n, &[(&[1.0, -1.0], 0.0)], &[]),
+        ],
+    );
+    assert_eq!(status, HqpStatus::HardFailed);
+    assert_eq!(hqp.reports()[0].status, LevelStatus::MaxIterations);
+    assert_close(hqp.solution(), &[0.0, 0.0], 0.0);
+
+    // With the default iteration limit both problems solve.
+    let (status, hqp) = solve(
+        n,
+        vec![
+            level("hard", n, &[(&[1.0, 1.0], 2.0)], &[(&[1.0, 0.0], -INFINITY, 0.5)]),
+            level("pull", n, &[(&[1.0, -1.0], 0.0)], &[]),
+        ],
+    );
+    assert_eq!(status, HqpStatus::Solved);
+    assert_close(hqp.solution(), &[0.5, 1.5], 1e-6);
 }

@@ -22,7 +22,7 @@ pub use settings::{
 };
 
 use crate::balance::{ConvexPolygon, MAX_HULL_POINTS};
-use crate::hqp::{HierarchicalQp, HqpStatus, Level, LevelStatus};
+use crate::hqp::{HierarchicalQp, HqpStatus, Level};
 use crate::robot::{Robot, RobotData, RobotError};
 use crate::runner::Measurement;
 use crate::stepping::{StepInputs, StepPhase, SteppingMachine, LANDING_REGION_VERTICES};
@@ -637,14 +637,13 @@ impl Controller {
                 self.have_last_tau = true;
                 TickOutcome::HardRelaxed { slack }
             }
-            HqpStatus::Failed if Self::hard_level_solved(hqp) => {
-                let failed = hqp.reports().iter().position(|r| !matches!(r.status, LevelStatus::Optimal | LevelStatus::Inaccurate));
+            HqpStatus::LevelFailed { level } => {
                 let x = hqp.solution();
                 self.clamped = self.hard.torques(&robot, &self.model, x, tau);
                 self.dynamics_residual = self.hard.dynamics_residual(&robot, &self.model, x, tau);
                 self.last_tau.copy_from_slice(tau);
                 self.have_last_tau = true;
-                TickOutcome::Degraded { level: failed.unwrap_or(0) }
+                TickOutcome::Degraded { level }
             }
             other => {
                 self.fallback(measurement.qvel, tau);
@@ -672,13 +671,6 @@ impl Controller {
         self.balance.sole_positions = sole_positions;
         self.balance.sole_forces = sole_forces;
         Ok(self.outcome)
-    }
-
-    fn hard_level_solved(hqp: &HierarchicalQp) -> bool {
-        let hard = &hqp.reports()[0];
-        matches!(hard.status, LevelStatus::Optimal | LevelStatus::Inaccurate)
-            && hqp.solution().iter().all(|v| v.is_finite())
-            && hqp.solution().iter().any(|v| *v != 0.0)
     }
 
     /// The last solution x = (v̇, f), when the cascade solved.

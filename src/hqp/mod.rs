@@ -166,9 +166,9 @@ impl HierarchicalQp {
         })
     }
 
-    /// Solve every QP with Clarabel (the interior-point path that preceded
-    /// the active-set solvers) instead of the dense active-set solvers, for
-    /// comparison. Default false: active set, Clarabel only as a fallback.
+    /// Solve every QP with Clarabel (the interior-point reference path)
+    /// instead of the dense active-set solvers, for comparison. Default
+    /// false: active set, Clarabel only as a fallback.
     pub fn set_use_clarabel(&mut self, use_clarabel: bool) {
         self.cascade.use_clarabel = use_clarabel;
     }
@@ -203,7 +203,7 @@ impl HierarchicalQp {
 
     /// Level `k` for overwriting its rows in place between solves. Shapes
     /// must not change: if they do, [`solve`](Self::solve) returns
-    /// [`HqpStatus::Failed`]. Panics if `k ≥ level_count()`.
+    /// [`HqpStatus::ShapeChanged`]. Panics if `k ≥ level_count()`.
     pub fn level_mut(&mut self, k: usize) -> &mut Level {
         &mut self.levels[k]
     }
@@ -213,8 +213,8 @@ impl HierarchicalQp {
         &self.settings
     }
 
-    /// x of the last solve, length n (zeros before the first solve and after
-    /// invalid input).
+    /// x of the last solve, length n: zeros before the first solve and
+    /// after a status that says x is zero (see [`HqpStatus`]).
     pub fn solution(&self) -> &DVector<f64> {
         &self.solution
     }
@@ -225,8 +225,8 @@ impl HierarchicalQp {
     }
 
     /// The first bad input of the last solve, if it returned
-    /// [`HqpStatus::NonFinite`], [`HqpStatus::Invalid`] or failed because a
-    /// shape changed.
+    /// [`HqpStatus::NonFinite`], [`HqpStatus::Invalid`] or
+    /// [`HqpStatus::ShapeChanged`].
     pub fn input_issue(&self) -> Option<InputIssue> {
         self.input_issue
     }
@@ -244,12 +244,13 @@ impl HierarchicalQp {
             return match issue.kind {
                 InputIssueKind::NonFinite => HqpStatus::NonFinite,
                 InputIssueKind::InvalidBounds => HqpStatus::Invalid,
-                InputIssueKind::ShapeChanged => HqpStatus::Failed,
+                InputIssueKind::ShapeChanged => HqpStatus::ShapeChanged,
             };
         }
 
         self.cascade.reset(&self.levels);
-        let mut failed = false;
+        let mut hard_failed = false;
+        let mut first_failed_level = None;
         let mut inaccurate = false;
         let mut hard_infeasible = false;
         for index in 0..self.levels.len() {
@@ -259,7 +260,12 @@ impl HierarchicalQp {
             match outcome.report.status {
                 LevelStatus::Optimal => {}
                 LevelStatus::Inaccurate => inaccurate = true,
-                _ => failed = true,
+                // The lower levels still run: their reports say what they
+                // would have done, though x is not returned.
+                _ if index == 0 => hard_failed = true,
+                _ => {
+                    first_failed_level.get_or_insert(index);
+                }
             }
             if index == 0 && !outcome.met {
                 hard_infeasible = true;
@@ -279,14 +285,14 @@ impl HierarchicalQp {
             self.regularization_report = report;
         }
         self.solution.copy_from(self.cascade.point());
-        if !self.solution.iter().all(|value| value.is_finite()) {
+        if hard_failed || !self.solution.iter().all(|value| value.is_finite()) {
             self.solution.fill(0.0);
-            return HqpStatus::Failed;
+            return HqpStatus::HardFailed;
         }
-        if failed {
-            HqpStatus::Failed
-        } else if hard_infeasible {
+        if hard_infeasible {
             HqpStatus::HardInfeasible
+        } else if let Some(level) = first_failed_level {
+            HqpStatus::LevelFailed { level }
         } else if inaccurate {
             HqpStatus::Inaccurate
         } else {

@@ -93,6 +93,12 @@ pub enum QpSolver {
 }
 
 /// Outcome of a whole [`HierarchicalQp::solve`](super::HierarchicalQp::solve).
+///
+/// Whether x may be used follows from the variant alone: it is usable
+/// after `Solved`, `Inaccurate` and `LevelFailed`, a best effort after
+/// `HardInfeasible`, and zero after every other status. When more than one
+/// applies, the first in this order is returned: `HardFailed`,
+/// `HardInfeasible`, `LevelFailed`, `Inaccurate`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum HqpStatus {
     /// Every level optimal and the hard level (0) met.
@@ -102,14 +108,28 @@ pub enum HqpStatus {
     /// The hard level's optimal slack is not zero; x is the best effort of
     /// the cascade (closest to the hard level, then the tasks).
     HardInfeasible,
+    /// Task level `level` (≥ 1, the first such level) failed numerically
+    /// and was skipped; the lower levels still ran without it. x is finite
+    /// and meets the hard level.
+    /// [`HierarchicalQp::reports`](super::HierarchicalQp::reports) says how
+    /// every level ended.
+    LevelFailed {
+        /// Index of the first failed level.
+        level: usize,
+    },
+    /// The hard level's own solve failed numerically, or the final x is
+    /// not finite: x is zero and must not be used.
+    HardFailed,
     /// A NaN or infinity in a matrix, a target or a finite bound; x is zero.
-    /// [`HierarchicalQp::input_issue`](super::HierarchicalQp::input_issue) says where.
+    /// [`HierarchicalQp::input_issue`](super::HierarchicalQp::input_issue)
+    /// says where.
     NonFinite,
     /// Crossed or unreachable bounds (`l > u`, `l = +∞` or `u = −∞`); x is
-    /// zero. [`HierarchicalQp::input_issue`](super::HierarchicalQp::input_issue) says where.
+    /// zero. [`HierarchicalQp::input_issue`](super::HierarchicalQp::input_issue)
+    /// says where.
     Invalid,
-    /// A level's QP failed (see [`HierarchicalQp::reports`](super::HierarchicalQp::reports); lower levels
-    /// still ran without it), or a level's shapes changed since
-    /// construction (x is then zero).
-    Failed,
+    /// A level's array shapes changed since construction; x is zero.
+    /// [`HierarchicalQp::input_issue`](super::HierarchicalQp::input_issue)
+    /// says where.
+    ShapeChanged,
 }

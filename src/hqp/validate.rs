@@ -179,7 +179,7 @@ mod tests {
         let levels = vec![Level::new("hard", 3, 1, 1), Level::new("task", 3, 2, 1)];
         let mut hqp = HierarchicalQp::new(3, levels, HqpSettings::default()).expect("valid shapes");
         hqp.level_mut(1).equality_target = DVector::zeros(3);
-        assert_ne!(hqp.solve(), HqpStatus::Solved);
+        assert_eq!(hqp.solve(), HqpStatus::ShapeChanged);
         let issue = hqp.input_issue().expect("the changed shape is reported");
         assert_eq!((issue.level, issue.field), (1, LevelField::EqualityTarget));
         assert_eq!(issue.kind, InputIssueKind::ShapeChanged);
