@@ -35,7 +35,7 @@ pub enum LevelMethod {
     Trivial,
     /// Least squares in the null space of the levels above, no QP.
     LeastSquares,
-    /// At least one Clarabel QP.
+    /// At least one QP (active set or Clarabel, see [`LevelReport::solver`]).
     QuadraticProgram,
 }
 

@@ -257,8 +257,8 @@ impl Cascade {
     /// The QPs of a level whose least-squares point violates a row: for an
     /// equality-only level, the least-squares QP under the held rows; for a
     /// level with inequalities (`own` = `Hard`), first the feasibility QP
-    /// and, only if that is infeasible, the elastic QP. Returns the status
-    /// and whether `trial` holds a usable answer.
+    /// and, only if it gives no usable answer, the elastic QP. Returns the
+    /// status and whether `trial` holds a usable answer.
     fn solve_level_qps(
         &mut self,
         levels: &[Level],
@@ -281,7 +281,7 @@ impl Cascade {
         // Zero slack is possible only inside the least-squares optimal set;
         // look there first, as a hard-constrained QP (closest point to the
         // least-squares point), and solve the elastic QP only if that one
-        // is infeasible.
+        // is infeasible (or fails).
         if self.state.subspace.freedom > rank {
             let status = self.proximal_stage(levels, index, rank, settings, stats);
             if status.is_usable() {
