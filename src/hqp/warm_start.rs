@@ -115,8 +115,9 @@ impl WarmStart {
     }
 }
 
-/// The hint of a row that is active at a point of a Clarabel answer: at
-/// its lower bound if it is near that one, else at its upper bound.
+/// The hint of a row at a Clarabel answer: active at its lower bound if
+/// the answer is near that one, else at its upper bound if near that one,
+/// else free.
 pub(crate) fn active_hint(near_lower: bool, near_upper: bool, role: Role) -> RowHint {
     if near_lower {
         RowHint::Active {

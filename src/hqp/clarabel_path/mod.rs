@@ -24,7 +24,7 @@ use self::workspace::QpWorkspace;
 use super::active_set::{Role, RowHint};
 use super::cascade::{is_active, row_tolerance, OwnRows, Problem};
 use super::validate::LevelShape;
-use super::warm_start::{active_hint, WarmStart};
+use super::warm_start::{active_hint, QpSolverKind, WarmStart};
 use super::{dense, HqpSettings, LevelStatus};
 
 /// How many times a QP is re-solved with newly violated rows added before
@@ -166,7 +166,7 @@ impl ClarabelPath {
     /// two control ticks the active set rarely changes, so this usually
     /// leaves one QP round.
     pub(crate) fn recall(&mut self, memory: &WarmStart, context: usize, last: usize) {
-        let hints = memory.hints(context, super::warm_start::QpSolverKind::Clarabel);
+        let hints = memory.hints(context, QpSolverKind::Clarabel);
         for (flags, remembered) in self.working.iter_mut().zip(hints).take(last) {
             for (flag, &hint) in flags.iter_mut().zip(remembered) {
                 *flag |= hint != RowHint::Free;
