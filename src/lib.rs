@@ -32,10 +32,21 @@
 //! The core (everything but [`app`] and [`urdf`]) needs no more than
 //! nalgebra, Clarabel, serde and TOML; the app (feature `app`, on by
 //! default) adds the command line, logs, plots and video.
+//!
+//! The crate also builds `libstepstack.so`, a MuJoCo 2.2 control plugin
+//! with a C ABI ([`capi`], header `include/stepstack.h`): any MuJoCo host
+//! runs the controller from `mjcb_control`, and Debian's `mujoco-simulate`
+//! runs it preloaded, with no rebuild.
+//!
+//! `unsafe` lives in exactly two places: [`sim`], over MuJoCo's C API, and
+//! [`capi`], the C ABI that others load. The crate's lint refuses it
+//! anywhere else; every unsafe block there says why it is sound.
 #![deny(unsafe_code)]
 #![deny(unsafe_op_in_unsafe_fn)]
 
 pub mod balance;
+#[allow(unsafe_code)]
+pub mod capi;
 pub mod constraints;
 pub mod controller;
 pub mod hqp;

@@ -1,10 +1,20 @@
 //! Errors of the simulation layer, and the hooks that turn MuJoCo's own
 //! error and warning callbacks into them.
+//!
+//! In a process whose host calls stepstack through its C ABI (`capi`),
+//! MuJoCo's handlers are shared with the host. There the hooks only keep a
+//! message raised on a thread inside a stepstack call ([`HostCall`]); an
+//! error or warning of the host's own MuJoCo calls goes to the handler the
+//! host had set, or, when it had none, is printed as MuJoCo's default does
+//! (an error then ends the process with exit(1), as MuJoCo would, without
+//! its wait for Enter).
 
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::ffi::{c_char, CStr};
+use std::marker::PhantomData;
 use std::path::PathBuf;
-use std::sync::Once;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Mutex, Once};
 
 use super::ffi;
 
@@ -33,6 +43,79 @@ pub enum SimError {
 thread_local! {
     static LAST_ERROR: RefCell<Option<String>> = const { RefCell::new(None) };
     static WARNINGS: RefCell<Vec<String>> = const { RefCell::new(Vec::new()) };
+    /// Depth of stepstack calls from a C host on this thread.
+    static IN_HOST_CALL: Cell<u32> = const { Cell::new(0) };
+}
+
+/// MuJoCo's type of error and warning handler.
+type Handler = unsafe extern "C" fn(*const c_char);
+
+/// Set once a C host has called stepstack: the hooks then share MuJoCo's
+/// handlers with the host.
+static HOST_MODE: AtomicBool = AtomicBool::new(false);
+
+/// The host's own error and warning handlers, found in place of stepstack's.
+static HOST_HANDLERS: Mutex<[Option<Handler>; 2]> = Mutex::new([None, None]);
+
+/// Marks the current thread as inside a stepstack call from a C host, for
+/// its lifetime; MuJoCo errors raised meanwhile are kept for stepstack.
+pub(crate) struct HostCall {
+    _not_send: PhantomData<*const ()>,
+}
+
+impl HostCall {
+    /// Enters a call: puts stepstack's hooks back if the host replaced
+    /// them since (keeping the host's for its own calls).
+    pub(crate) fn enter() -> HostCall {
+        HOST_MODE.store(true, Ordering::Relaxed);
+        reclaim_hooks();
+        let _ = IN_HOST_CALL.try_with(|depth| depth.set(depth.get() + 1));
+        HostCall { _not_send: PhantomData }
+    }
+
+    /// Whether the current thread is inside a stepstack call from a host.
+    pub(crate) fn active() -> bool {
+        IN_HOST_CALL.try_with(|depth| depth.get() > 0).unwrap_or(false)
+    }
+}
+
+impl Drop for HostCall {
+    fn drop(&mut self) {
+        let _ = IN_HOST_CALL.try_with(|depth| depth.set(depth.get().saturating_sub(1)));
+    }
+}
+
+/// Puts stepstack's hooks in MuJoCo's handler slots, keeping a host's
+/// handler found there for the host's own calls.
+fn reclaim_hooks() {
+    let ours: [Handler; 2] = [on_error, on_warning];
+    // SAFETY: the slots are plain function pointers of libmujoco; a host
+    // that writes them while another thread of it calls stepstack races
+    // with itself as much as with MuJoCo, which reads them the same way.
+    let current = unsafe { [ffi::mju_user_error, ffi::mju_user_warning] };
+    for (slot, (found, own)) in current.into_iter().zip(ours).enumerate() {
+        let Some(found) = found else { continue };
+        if found as usize != own as usize {
+            if let Ok(mut handlers) = HOST_HANDLERS.lock() {
+                handlers[slot] = Some(found);
+            }
+        }
+    }
+    // SAFETY: as above.
+    unsafe {
+        ffi::mju_user_error = Some(on_error);
+        ffi::mju_user_warning = Some(on_warning);
+    }
+}
+
+/// The host's handler for `slot` (0: error, 1: warning), when an error or
+/// warning comes from the host's own MuJoCo call; `Err(())` when stepstack
+/// keeps it.
+fn host_handler(slot: usize) -> Result<Option<Handler>, ()> {
+    if !HOST_MODE.load(Ordering::Relaxed) || HostCall::active() {
+        return Err(());
+    }
+    Ok(HOST_HANDLERS.lock().ok().and_then(|handlers| handlers[slot]))
 }
 
 /// Warnings kept per thread before the oldest are dropped: a diverging run
@@ -50,12 +133,27 @@ fn message_from(raw: *const c_char) -> String {
 /// Replaces MuJoCo's default, which prints, waits for Enter and calls exit(1).
 /// The message is kept for the wrapper that made the call to return as an error.
 extern "C" fn on_error(raw: *const c_char) {
+    match host_handler(0) {
+        // SAFETY: the host's handler takes MuJoCo's message, as MuJoCo calls it.
+        Ok(Some(handler)) => return unsafe { handler(raw) },
+        Ok(None) => {
+            eprintln!("ERROR: {}", message_from(raw));
+            std::process::exit(1);
+        }
+        Err(()) => {}
+    }
     let message = message_from(raw);
     LAST_ERROR.with(|slot| *slot.borrow_mut() = Some(message));
 }
 
 /// Replaces MuJoCo's default, which prints and appends to MUJOCO_LOG.TXT.
 extern "C" fn on_warning(raw: *const c_char) {
+    match host_handler(1) {
+        // SAFETY: as in on_error.
+        Ok(Some(handler)) => return unsafe { handler(raw) },
+        Ok(None) => return eprintln!("WARNING: {}", message_from(raw)),
+        Err(()) => {}
+    }
     let message = message_from(raw);
     WARNINGS.with(|list| {
         let mut list = list.borrow_mut();

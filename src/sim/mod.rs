@@ -1,4 +1,5 @@
-//! A safe layer over MuJoCo 2.2: the crate's only `unsafe` code.
+//! A safe layer over MuJoCo 2.2: with the C ABI (`capi`), the only
+//! `unsafe` code of the crate.
 //!
 //! [`Model`] owns a compiled `mjModel` and is immutable; [`Data`] owns an
 //! `mjData` and fills it with MuJoCo's algorithms. MuJoCo's error hook is
@@ -13,7 +14,10 @@ mod model;
 pub mod render;
 
 pub use data::{Contact, Data, Frame};
+pub(crate) use error::HostCall;
 pub use error::{take_warnings, SimError};
+/// MuJoCo 2.2.2's C model and data structs, as the C ABI (`capi`) takes them.
+pub use ffi::{mjData, mjModel};
 pub use render::{offscreen_available, Marker, OffscreenRenderer, RenderError};
 pub use model::{ActuatorId, BodyId, CameraId, GeomId, JointId, KeyId, Model, SensorId, SiteId};
 

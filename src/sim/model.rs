@@ -133,6 +133,63 @@ impl Model {
         }
     }
 
+    /// A copy (`mj_copyModel`) of a model compiled elsewhere, e.g. by the
+    /// host that loads the C library: the copy is owned, the original stays
+    /// the caller's. `source_name` names it in messages.
+    ///
+    /// # Safety
+    /// `raw` must point to a valid `mjModel` of MuJoCo 2.2.2's layout that
+    /// no one mutates during the call.
+    pub(crate) unsafe fn copy_from_raw(raw: *const ffi::mjModel, source_name: String) -> Result<Model, SimError> {
+        initialise()?;
+        if raw.is_null() {
+            return Err(SimError::Invalid("the model pointer is NULL".into()));
+        }
+        // SAFETY: the caller guarantees `raw` is a valid model; a null
+        // destination asks MuJoCo to allocate the copy.
+        let copy = unsafe { ffi::mj_copyModel(std::ptr::null_mut(), raw) };
+        take_error("mj_copyModel")?;
+        NonNull::new(copy)
+            .map(|ptr| Model { ptr, source_name })
+            .ok_or(SimError::Mujoco { during: "mj_copyModel", message: "allocation failed".into() })
+    }
+
+    /// The first way `other` differs from this model in what a controller
+    /// relies on: the sizes (nq, nv, nu, nbody, njnt, nsensordata, nmocap),
+    /// then the joint, actuator and body names in order. `None` when they agree.
+    pub fn first_difference(&self, other: &Model) -> Option<String> {
+        let (a, b) = (self.raw(), other.raw());
+        for (what, mine, theirs) in [
+            ("nq", a.nq, b.nq),
+            ("nv", a.nv, b.nv),
+            ("nu", a.nu, b.nu),
+            ("nbody", a.nbody, b.nbody),
+            ("njnt", a.njnt, b.njnt),
+            ("nsensordata", a.nsensordata, b.nsensordata),
+            ("nmocap", a.nmocap, b.nmocap),
+        ] {
+            if mine != theirs {
+                return Some(format!("{what} is {theirs} in {}, {mine} in {}", other.source_name, self.source_name));
+            }
+        }
+        for (kind, label, count) in [
+            (ffi::mjOBJ_JOINT, "joint", self.njnt()),
+            (ffi::mjOBJ_ACTUATOR, "actuator", self.nu()),
+            (ffi::mjOBJ_BODY, "body", self.nbody()),
+        ] {
+            for id in 0..count {
+                let (mine, theirs) = (self.name_of(kind, id), other.name_of(kind, id));
+                if mine != theirs {
+                    return Some(format!(
+                        "{label} {id} is {theirs:?} in {}, {mine:?} in {}",
+                        other.source_name, self.source_name
+                    ));
+                }
+            }
+        }
+        None
+    }
+
     pub(crate) fn raw(&self) -> &ffi::mjModel {
         // SAFETY: ptr is valid for the life of self and only read through &.
         unsafe { self.ptr.as_ref() }
@@ -161,6 +218,8 @@ impl Model {
     pub fn nsite(&self) -> usize { self.raw().nsite as usize }
     /// Number of joints.
     pub fn njnt(&self) -> usize { self.raw().njnt as usize }
+    /// Number of sensor output values (the length of sensordata).
+    pub fn nsensordata(&self) -> usize { self.raw().nsensordata as usize }
     /// Number of keyframes.
     pub fn nkey(&self) -> usize { self.raw().nkey as usize }
     /// Number of mocap bodies.
