@@ -13,6 +13,13 @@
 //!   in the viewer moves the hand's target.
 //! - `STEPSTACK_STATUS`: a file rewritten every 0.1 s of simulated time with
 //!   the time, whether the robot is up, its phase, steps and codes.
+//! - `STEPSTACK_START_AT_KEYFRAME`: `0` leaves the program's initial state.
+//!   By default, a callback at time 0 with the model's default pose (qpos0:
+//!   the viewer's start and its reset) first puts the data at the robot's
+//!   nominal keyframe, since a robot's default pose (the HRP-2-like one has
+//!   straight legs, the soles 5.6 cm under the floor) is rarely a standing
+//!   one. That tick writes zero torques and drops the contacts found at the
+//!   default pose, so the step is a millimetre of free fall from the keyframe.
 //!
 //! The controller is made at the first callback, from the program's model;
 //! a model loaded later is checked against it (a reload of the same robot
@@ -62,6 +69,8 @@ struct Viewer {
     trunk: usize,
     last_target: [f64; 3],
     status_slot: i64,
+    start_at_keyframe: bool,
+    nominal_key: usize,
 }
 
 // SAFETY: the controller pointer is owned by the Viewer and used only while
@@ -99,6 +108,8 @@ fn start() {
         trunk: 0,
         last_target: [f64::NAN; 3],
         status_slot: -1,
+        start_at_keyframe: std::env::var_os("STEPSTACK_START_AT_KEYFRAME").is_none_or(|v| v != "0"),
+        nominal_key: 0,
     };
     let Ok(mut slot) = VIEWER.lock() else { return };
     // SAFETY: mjcb_control is a plain global of libmujoco; at load time no
@@ -108,7 +119,6 @@ fn start() {
         eprintln!("stepstack: mjcb_control is already set by the program; the preloaded controller stays off");
         return;
     }
-    eprintln!("stepstack: preloaded; the controller of {} runs in mjcb_control", viewer.robot.to_string_lossy());
     *slot = Some(viewer);
     // SAFETY: as above.
     unsafe { ffi::mjcb_control = Some(viewer_callback) };
@@ -154,6 +164,10 @@ impl Viewer {
             return;
         }
         // SAFETY: passed on.
+        if self.start_at_keyframe && unsafe { self.put_at_keyframe(m, d) } {
+            return;
+        }
+        // SAFETY: passed on.
         unsafe { self.follow_target(d) };
         // SAFETY: a live controller and MuJoCo's model and data.
         let code = unsafe { stepstack_compute(self.controller, m, d) };
@@ -190,6 +204,7 @@ impl Viewer {
         if let Ok(inner) = lock(unsafe { &*self.controller }) {
             self.root = inner.robot().root.index();
             self.trunk = inner.robot().trunk.index();
+            self.nominal_key = inner.robot().nominal_key.index();
         }
         // SAFETY: valid model; mj_name2id reads names only.
         let body = unsafe { ffi::mj_name2id(m, ffi::mjOBJ_BODY as c_int, self.target_body.as_ptr()) };
@@ -199,6 +214,42 @@ impl Viewer {
             .filter(|&id| id >= 0)
             .map(|id| id as usize);
         self.last_target = [f64::NAN; 3];
+    }
+
+    /// At time 0 in the model's default pose, puts the data at the nominal
+    /// keyframe (state, mocap bodies), zero torques and no contacts for the
+    /// rest of this step. Returns whether it did.
+    ///
+    /// # Safety
+    /// `m` and `d` are MuJoCo's valid model and data, `m` the one the
+    /// controller was made for (the keyframe index is the robot's).
+    unsafe fn put_at_keyframe(&mut self, m: *const mjModel, d: *mut mjData) -> bool {
+        // SAFETY: MuJoCo's model and data, valid for the callback; the
+        // arrays below have the sizes of their documented size fields.
+        unsafe {
+            let (m, d) = (&*m, &mut *d);
+            let (nq, nv, nu, nmocap, key) = (m.nq as usize, m.nv as usize, m.nu as usize, m.nmocap as usize, self.nominal_key);
+            if d.time != 0.0 || key >= m.nkey as usize {
+                return false;
+            }
+            let qpos = std::slice::from_raw_parts_mut(d.qpos, nq);
+            if qpos != std::slice::from_raw_parts(m.qpos0, nq) {
+                return false;
+            }
+            qpos.copy_from_slice(std::slice::from_raw_parts(m.key_qpos.add(key * nq), nq));
+            std::slice::from_raw_parts_mut(d.qvel, nv).copy_from_slice(std::slice::from_raw_parts(m.key_qvel.add(key * nv), nv));
+            std::slice::from_raw_parts_mut(d.mocap_pos, 3 * nmocap)
+                .copy_from_slice(std::slice::from_raw_parts(m.key_mpos.add(key * 3 * nmocap), 3 * nmocap));
+            std::slice::from_raw_parts_mut(d.mocap_quat, 4 * nmocap)
+                .copy_from_slice(std::slice::from_raw_parts(m.key_mquat.add(key * 4 * nmocap), 4 * nmocap));
+            std::slice::from_raw_parts_mut(d.ctrl, nu).fill(0.0);
+            // The contacts of the default pose must not push the keyframe:
+            // with no constraint rows, the rest of mj_forward takes the
+            // unconstrained acceleration.
+            d.ncon = 0;
+            d.nefc = 0;
+        }
+        true
     }
 
     /// Sends the hand to the target body when it has moved.
