@@ -448,4 +448,10 @@ impl Data {
     pub(crate) fn as_mut_ptr(&mut self) -> *mut ffi::mjData {
         self.ptr.as_ptr()
     }
+
+    /// The `mjData` pointer, for the C ABI (`capi`) and its tests; valid
+    /// while the data lives, and only while no other borrow of it is in use.
+    pub fn as_raw_mut(&mut self) -> *mut ffi::mjData {
+        self.ptr.as_ptr()
+    }
 }

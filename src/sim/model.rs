@@ -199,6 +199,12 @@ impl Model {
         self.ptr.as_ptr()
     }
 
+    /// The `mjModel` pointer, for the C ABI (`capi`) and its tests; valid
+    /// while the model lives.
+    pub fn as_raw(&self) -> *const ffi::mjModel {
+        self.ptr.as_ptr()
+    }
+
     /// Where the model came from (file path or `<xml string>`), for messages.
     pub fn source_name(&self) -> &str {
         &self.source_name
