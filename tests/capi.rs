@@ -205,7 +205,7 @@ fn an_unknown_hand_and_a_non_finite_target_are_refused() {
 
 #[test]
 fn nan_in_qpos_gives_a_code_a_message_and_finite_torques() {
-    let mut host = Host::new();
+    let host = Host::new();
     let mut tau = vec![0.0; host.model.nu()];
     let mut qpos = host.data.qpos().to_vec();
     qpos[10] = f64::NAN;
