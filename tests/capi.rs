@@ -324,3 +324,33 @@ fn the_sizes_are_those_of_the_robots_model() {
     let version = unsafe { CStr::from_ptr(stepstack_version()) }.to_string_lossy().into_owned();
     assert!(version.starts_with("stepstack ") && version.ends_with("(MuJoCo 2.2.2 ABI)"), "{version}");
 }
+
+#[test]
+fn a_push_like_the_viewers_perturbation_makes_the_robot_step_and_stay_up() {
+    // mujoco-simulate's mouse perturbation writes xfrc_applied on the
+    // selected body; here a push on the chest toward the robot's left (+y)
+    // for 0.1 s from 1 s. Measured with the balance stack, 0.1 s pushes:
+    // toward +y 20 N·s is held without a step, 25 to 35 N·s take one step
+    // and the robot stands, 40 N·s fall; forward, 40 N·s is held without a
+    // step and 43 N·s or more fall after steps. 30 N·s is the middle of the
+    // window where a step saves it.
+    let mut host = Host::new();
+    let chest = host.model.body("chest").unwrap().index();
+    let mut lowest = f64::INFINITY;
+    while host.data.time() < 4.0 {
+        let pushing = (1.0..1.1).contains(&host.data.time());
+        host.data.xfrc_applied_mut()[6 * chest + 4] = if pushing { PUSH_FORCE } else { 0.0 };
+        assert!(host.tick() >= 0, "{}", last_error(host.c));
+        lowest = lowest.min(host.data.qpos()[2]);
+    }
+    let after = balance(host.c);
+    let speed = after.com_velocity.iter().map(|v| v * v).sum::<f64>().sqrt();
+    println!("push of {} N·s: {} step(s), lowest pelvis {lowest:.3} m, CoM speed at the end {speed:.3} m/s", PUSH_FORCE * 0.1, after.steps);
+    assert!(after.steps >= 1, "a push of {} N·s must make the robot step", PUSH_FORCE * 0.1);
+    assert!(lowest > 0.4, "the robot fell: pelvis down to {lowest:.3} m");
+    assert!(speed < 0.05, "the robot is not at rest 2.9 s after the push: CoM at {speed:.3} m/s");
+    assert_eq!(after.fallback_count, 0);
+}
+
+/// Sideways force of the push, N (for 0.1 s: 30 N·s).
+const PUSH_FORCE: f64 = 300.0;
