@@ -33,26 +33,29 @@ fn library() -> PathBuf {
     library
 }
 
-/// examples/c/host.c, compiled once with the README's command.
+/// Compiles a C host of the library with the README's command.
+fn compile(source: &str, name: &str) -> PathBuf {
+    let out = build_dir().join("capi-host");
+    std::fs::create_dir_all(&out).unwrap();
+    let binary = out.join(name);
+    let library_dir = library().parent().unwrap().to_path_buf();
+    let output = Command::new("cc")
+        .current_dir(root())
+        .args([source, "-Iinclude", "-I/usr/include/mujoco", "-Wall", "-Wextra", "-Werror"])
+        .arg(format!("-L{}", library_dir.display()))
+        .arg(format!("-Wl,-rpath,{}", library_dir.display()))
+        .args(["-lstepstack", "-lmujoco", "-lm", "-o"])
+        .arg(&binary)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run cc ({e}): {SETUP}"));
+    assert!(output.status.success(), "{source} does not build:\n{}", String::from_utf8_lossy(&output.stderr));
+    binary
+}
+
+/// examples/c/host.c, compiled once.
 fn host() -> &'static Path {
     static HOST: OnceLock<PathBuf> = OnceLock::new();
-    HOST.get_or_init(|| {
-        let out = build_dir().join("capi-host");
-        std::fs::create_dir_all(&out).unwrap();
-        let host = out.join("host");
-        let library_dir = library().parent().unwrap().to_path_buf();
-        let output = Command::new("cc")
-            .current_dir(root())
-            .args(["examples/c/host.c", "-Iinclude", "-I/usr/include/mujoco", "-Wall", "-Wextra", "-Werror"])
-            .arg(format!("-L{}", library_dir.display()))
-            .arg(format!("-Wl,-rpath,{}", library_dir.display()))
-            .args(["-lstepstack", "-lmujoco", "-lm", "-o"])
-            .arg(&host)
-            .output()
-            .unwrap_or_else(|e| panic!("cannot run cc ({e}): {SETUP}"));
-        assert!(output.status.success(), "examples/c/host.c does not build:\n{}", String::from_utf8_lossy(&output.stderr));
-        host
-    })
+    HOST.get_or_init(|| compile("examples/c/host.c", "host"))
 }
 
 fn model_and_robot() -> [PathBuf; 2] {
@@ -124,6 +127,21 @@ fn a_python_loop_on_the_mujoco_wheel_stands_steps_and_reaches() {
     assert!(stdout.contains("on libmujoco 2.2.2"), "Debian's libmujoco must load beside the wheel:\n{stdout}{stderr}");
     check_reach(&stdout);
     assert!(output.status.success(), "{:?}\n{stdout}{stderr}", output.status);
+}
+
+#[test]
+fn the_hosts_own_mujoco_errors_still_reach_its_handler_or_mujocos_default() {
+    let _one = ONE_HOST_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+    let binary = compile("tests/c/error_hooks.c", "error_hooks");
+    let handled = Command::new(&binary).args(model_and_robot()).arg("handler").output().unwrap();
+    let (stdout, stderr) = text(&handled);
+    assert!(stdout.contains("host handler: an error of the host's own"), "{stdout}{stderr}");
+    assert!(stdout.contains("host errors: 1, compute after it: 0"), "{stdout}{stderr}");
+    assert!(handled.status.success(), "{:?}\n{stdout}{stderr}", handled.status);
+    let default = Command::new(&binary).args(model_and_robot()).arg("default").output().unwrap();
+    let (stdout, stderr) = text(&default);
+    assert_eq!(default.status.code(), Some(1), "MuJoCo's default ends the process with exit(1):\n{stdout}{stderr}");
+    assert!(stderr.contains("ERROR: an error of the host's own"), "{stdout}{stderr}");
 }
 
 /// Child processes killed when the test ends, passed or not.
