@@ -20,17 +20,20 @@ fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The folder cargo built this test into, which holds the cdylib
-/// (`target/release` under `cargo test --release`).
+/// The folder of this test's build (`target/release` under `cargo test
+/// --release`), for the hosts' binaries and files.
 fn build_dir() -> PathBuf {
     let exe = std::env::current_exe().unwrap();
     exe.parent().and_then(Path::parent).expect("the test runs from target/<profile>/deps").to_path_buf()
 }
 
+/// The cdylib cargo built with the tests: `cargo test` leaves it beside the
+/// test binaries (`target/release/deps`); `cargo build` puts it one up.
 fn library() -> PathBuf {
-    let library = build_dir().join("libstepstack.so");
-    assert!(library.is_file(), "{} is missing: cargo builds it with the tests (crate-type cdylib)", library.display());
-    library
+    let exe = std::env::current_exe().unwrap();
+    let deps = exe.parent().unwrap();
+    let library = [deps.join("libstepstack.so"), build_dir().join("libstepstack.so")].into_iter().find(|p| p.is_file());
+    library.unwrap_or_else(|| panic!("libstepstack.so is not in {}: cargo builds it with the tests (crate-type cdylib)", deps.display()))
 }
 
 /// Compiles a C host of the library with the README's command.
@@ -214,5 +217,8 @@ fn mujoco_simulate_runs_the_preloaded_controller_under_xvfb() {
     assert_eq!(status_value(&status, "up"), Some(1.0), "the robot is not up:\n{status}");
     assert!(status_value(&status, "ticks").is_some_and(|t| t >= 2000.0), "the controller ran fewer ticks than 2 s of steps:\n{status}");
     assert_eq!(status_value(&status, "fallback_ticks"), Some(0.0), "{status}");
+    // The hand follows the model's target ball (within reach where the
+    // MJCF puts it): its task has brought it there.
+    assert!(status_value(&status, "hand_error").is_some_and(|e| e < 0.02), "the hand is not on the target ball:\n{status}");
     assert!(status_value(&status, "last_code").is_some_and(|c| c >= 0.0), "{status}\n{stderr}");
 }

@@ -12,7 +12,8 @@
 //! - `STEPSTACK_TARGET_BODY`: that mocap body (default `target`): dragging it
 //!   in the viewer moves the hand's target.
 //! - `STEPSTACK_STATUS`: a file rewritten every 0.1 s of simulated time with
-//!   the time, whether the robot is up, its phase, steps and codes.
+//!   the time, whether the robot is up, the hand's distance to its target
+//!   (m), the stepping phase, steps and codes.
 //! - `STEPSTACK_START_AT_KEYFRAME`: `0` leaves the program's initial state.
 //!   By default, a callback at time 0 with the model's default pose (qpos0:
 //!   the viewer's start and its reset) first puts the data at the robot's
@@ -290,12 +291,15 @@ impl Viewer {
         // trunk are bodies of this model.
         let (height, cos_tilt) = unsafe { (*d.xpos.add(3 * self.root + 2), *d.xmat.add(9 * self.trunk + 8)) };
         let tilt = cos_tilt.clamp(-1.0, 1.0).acos();
+        let hand = self.hand.as_ref().and_then(|h| h.to_str().ok()).unwrap_or("");
+        // SAFETY: a live controller, locked only here.
+        let hand_error = lock(unsafe { &*self.controller }).ok().and_then(|inner| inner.controller().hand_error(hand)).unwrap_or(f64::NAN);
         let fall = FallSettings::default();
         let up = height >= fall.min_root_height && tilt <= fall.max_trunk_tilt;
         let mut text = String::new();
         let _ = write!(
             text,
-            "time {:.3}\nup {}\nroot_height {height:.4}\ntrunk_tilt_deg {:.2}\nphase {}\nsteps {}\nfallback_ticks {}\nlast_code {}\nticks {}\n",
+            "time {:.3}\nup {}\nroot_height {height:.4}\ntrunk_tilt_deg {:.2}\nhand_error {hand_error:.4}\nphase {}\nsteps {}\nfallback_ticks {}\nlast_code {}\nticks {}\n",
             d.time,
             u8::from(up),
             tilt.to_degrees(),
