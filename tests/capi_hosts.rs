@@ -164,9 +164,10 @@ fn status_value(status: &str, key: &str) -> Option<f64> {
     status.lines().find_map(|l| l.strip_prefix(key).and_then(|rest| rest.strip_prefix(' '))).and_then(|v| v.trim().parse().ok())
 }
 
-#[test]
-fn mujoco_simulate_runs_the_preloaded_controller_under_xvfb() {
-    let _one = ONE_HOST_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+/// Runs `mujoco-simulate` on `model` under Xvfb with the library
+/// preloaded until its status file shows `until` s simulated (at most 120 s
+/// of wall time); returns the status and the viewer's stderr.
+fn run_viewer(model: &Path, until: f64, name: &str) -> (String, String) {
     let mut processes = Processes(Vec::new());
     let mut xvfb = Command::new("Xvfb")
         .args(["-displayfd", "1", "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
@@ -179,16 +180,16 @@ fn mujoco_simulate_runs_the_preloaded_controller_under_xvfb() {
     processes.0.push(xvfb);
     let display = format!(":{}", display.trim());
 
-    let status_file = build_dir().join("capi-host").join("simulate_status.txt");
-    std::fs::create_dir_all(status_file.parent().unwrap()).unwrap();
+    let out = build_dir().join("capi-host");
+    std::fs::create_dir_all(&out).unwrap();
+    let status_file = out.join(format!("{name}_status.txt"));
     let _ = std::fs::remove_file(&status_file);
-    let [model, robot] = model_and_robot();
-    let log = build_dir().join("capi-host").join("simulate.log");
+    let log = out.join(format!("{name}.log"));
     let simulate = Command::new("mujoco-simulate")
-        .arg(&model)
+        .arg(model)
         .env("DISPLAY", &display)
         .env("LD_PRELOAD", library())
-        .env("STEPSTACK_ROBOT", &robot)
+        .env("STEPSTACK_ROBOT", root().join("mjcf/hrp2_like.toml"))
         .env("STEPSTACK_STATUS", &status_file)
         .stdout(Stdio::null())
         .stderr(std::fs::File::create(&log).unwrap())
@@ -202,7 +203,7 @@ fn mujoco_simulate_runs_the_preloaded_controller_under_xvfb() {
     while start.elapsed() < Duration::from_secs(120) {
         std::thread::sleep(Duration::from_millis(250));
         status = std::fs::read_to_string(&status_file).unwrap_or_default();
-        if status_value(&status, "time").is_some_and(|t| t >= 2.0) {
+        if status_value(&status, "time").is_some_and(|t| t >= until) {
             break;
         }
         if let Ok(Some(exit)) = processes.0[1].try_wait() {
@@ -211,14 +212,42 @@ fn mujoco_simulate_runs_the_preloaded_controller_under_xvfb() {
     }
     drop(processes);
     let stderr = std::fs::read_to_string(&log).unwrap_or_default();
-    println!("after {:.1} s:\n{status}{stderr}", start.elapsed().as_secs_f64());
+    println!("{name} after {:.1} s:\n{status}{stderr}", start.elapsed().as_secs_f64());
     let time = status_value(&status, "time").unwrap_or_else(|| panic!("the plugin wrote no status:\n{stderr}"));
-    assert!(time >= 2.0, "only {time} s simulated in 120 s");
-    assert_eq!(status_value(&status, "up"), Some(1.0), "the robot is not up:\n{status}");
-    assert!(status_value(&status, "ticks").is_some_and(|t| t >= 2000.0), "the controller ran fewer ticks than 2 s of steps:\n{status}");
-    assert_eq!(status_value(&status, "fallback_ticks"), Some(0.0), "{status}");
-    // The hand follows the model's target ball (within reach where the
-    // MJCF puts it): its task has brought it there.
-    assert!(status_value(&status, "hand_error").is_some_and(|e| e < 0.02), "the hand is not on the target ball:\n{status}");
-    assert!(status_value(&status, "last_code").is_some_and(|c| c >= 0.0), "{status}\n{stderr}");
+    assert!(time >= until, "only {time} s simulated in 120 s");
+    (status, stderr)
+}
+
+/// The robot is up, was controlled every step, never fell back, and its
+/// hand is on the target ball.
+fn check_viewer_status(status: &str, stderr: &str, seconds: f64) {
+    assert_eq!(status_value(status, "up"), Some(1.0), "the robot is not up:\n{status}");
+    assert!(status_value(status, "ticks").is_some_and(|t| t >= 1000.0 * seconds), "the controller ran fewer ticks than {seconds} s of steps:\n{status}");
+    assert_eq!(status_value(status, "fallback_ticks"), Some(0.0), "{status}");
+    assert!(status_value(status, "last_code").is_some_and(|c| c >= 0.0), "{status}\n{stderr}");
+    assert!(status_value(status, "hand_error").is_some_and(|e| e < 0.02), "the hand is not on the target ball:\n{status}");
+}
+
+#[test]
+fn mujoco_simulate_runs_the_preloaded_controller_under_xvfb() {
+    let _one = ONE_HOST_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+    // The shipped model: its target ball is within reach.
+    let (status, stderr) = run_viewer(&model_and_robot()[0], 2.0, "simulate");
+    check_viewer_status(&status, &stderr, 2.0);
+}
+
+#[test]
+fn in_mujoco_simulate_the_hand_follows_a_far_ball_with_a_step() {
+    let _one = ONE_HOST_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+    // The same model with the target ball where a drag would put it, 1.1 m
+    // ahead of the right hand: the hand follows it, which takes a step.
+    let xml = std::fs::read_to_string(&model_and_robot()[0]).unwrap();
+    let moved = xml.replace(r#"<body name="target" mocap="true" pos="0.58 -0.36 1.18">"#, r#"<body name="target" mocap="true" pos="1.18 -0.25 1.0">"#);
+    assert_ne!(moved, xml, "the model's target body is not where this test expects it");
+    let model = build_dir().join("capi-host").join("hrp2_like_far_ball.xml");
+    std::fs::create_dir_all(model.parent().unwrap()).unwrap();
+    std::fs::write(&model, moved).unwrap();
+    let (status, stderr) = run_viewer(&model, 4.0, "simulate_far_ball");
+    check_viewer_status(&status, &stderr, 4.0);
+    assert!(status_value(&status, "steps").is_some_and(|s| s >= 1.0), "a ball 1.1 m ahead needs a step:\n{status}");
 }
