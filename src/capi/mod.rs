@@ -296,7 +296,8 @@ pub unsafe extern "C" fn stepstack_new_from_file(
 /// A call at the same `d->time` as the last tick (a paused viewer's
 /// `mj_forward`) writes the same torques and advances nothing; an earlier
 /// time (a reset) restarts the controller from `d`'s state, keeping the
-/// hand targets.
+/// hand targets. The control period is the model's timestep when the
+/// controller was made: tick once per physics step.
 ///
 /// Returns 0 when solved, a code above 0 when the torques written are
 /// degraded (`STEPSTACK_DEGRADED` … `STEPSTACK_NON_FINITE_STATE`), below 0
