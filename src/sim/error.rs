@@ -1,9 +1,11 @@
 //! Errors of the simulation layer, and the hooks that turn MuJoCo's own
 //! error and warning callbacks into them.
 //!
-//! In a process whose host calls stepstack through its C ABI (`capi`),
-//! MuJoCo's handlers are shared with the host. There the hooks only keep a
-//! message raised on a thread inside a stepstack call ([`HostCall`]); an
+//! In a process whose host calls stepstack through its C ABI (`capi`) —
+//! this code then runs from `libstepstack.so`, loaded by a program of
+//! someone else's — MuJoCo's handlers are shared with the host. There the
+//! hooks only keep a message raised on a thread inside a stepstack call
+//! ([`HostCall`]); an
 //! error or warning of the host's own MuJoCo calls goes to the handler the
 //! host had set, or, when it had none, is printed as MuJoCo's default does
 //! (an error then ends the process with exit(1), as MuJoCo would, without
@@ -12,6 +14,7 @@
 use std::cell::{Cell, RefCell};
 use std::ffi::{c_char, CStr};
 use std::marker::PhantomData;
+use std::os::unix::ffi::OsStrExt;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Mutex, Once};
@@ -51,8 +54,39 @@ thread_local! {
 type Handler = unsafe extern "C" fn(*const c_char);
 
 /// Set once a C host has called stepstack: the hooks then share MuJoCo's
-/// handlers with the host.
+/// handlers with the host. A Rust program that links the crate and calls
+/// the C entry points itself (as the tests do) stays out of it: all its
+/// MuJoCo calls are stepstack's, and their errors become `SimError`s.
 static HOST_MODE: AtomicBool = AtomicBool::new(false);
+
+/// Whether this code runs from a shared object (the cdylib) rather than
+/// from the program's own executable.
+fn loaded_as_shared_object() -> bool {
+    static SHARED: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *SHARED.get_or_init(|| {
+        #[repr(C)]
+        struct DlInfo {
+            file_name: *const c_char,
+            file_base: *mut std::ffi::c_void,
+            symbol_name: *const c_char,
+            symbol_address: *mut std::ffi::c_void,
+        }
+        extern "C" {
+            fn dladdr(address: *const std::ffi::c_void, info: *mut DlInfo) -> std::ffi::c_int;
+        }
+        let mut info = DlInfo { file_name: std::ptr::null(), file_base: std::ptr::null_mut(), symbol_name: std::ptr::null(), symbol_address: std::ptr::null_mut() };
+        // SAFETY: dladdr only reads the loader's tables and fills `info`;
+        // the address is one of this crate's functions.
+        let found = unsafe { dladdr(loaded_as_shared_object as *const std::ffi::c_void, &mut info) } != 0;
+        if !found || info.file_name.is_null() {
+            return false;
+        }
+        // SAFETY: dladdr returns a NUL-terminated path owned by the loader.
+        let file = PathBuf::from(std::ffi::OsStr::from_bytes(unsafe { CStr::from_ptr(info.file_name) }.to_bytes()));
+        let executable = std::env::current_exe().ok().and_then(|e| e.canonicalize().ok());
+        file.canonicalize().ok().is_some_and(|file| Some(file) != executable)
+    })
+}
 
 /// The host's own error and warning handlers, found in place of stepstack's.
 static HOST_HANDLERS: Mutex<[Option<Handler>; 2]> = Mutex::new([None, None]);
@@ -67,8 +101,10 @@ impl HostCall {
     /// Enters a call: puts stepstack's hooks back if the host replaced
     /// them since (keeping the host's for its own calls).
     pub(crate) fn enter() -> HostCall {
-        HOST_MODE.store(true, Ordering::Relaxed);
-        reclaim_hooks();
+        if loaded_as_shared_object() {
+            HOST_MODE.store(true, Ordering::Relaxed);
+            reclaim_hooks();
+        }
         let _ = IN_HOST_CALL.try_with(|depth| depth.set(depth.get() + 1));
         HostCall { _not_send: PhantomData }
     }
