@@ -1,4 +1,4 @@
-//! Allocation-free dense kernels for the least-squares path of the cascade.
+//! Allocation-free dense kernels of the cascade and its active-set solvers.
 //!
 //! Every routine works on caller-owned, column-major slices with an explicit
 //! leading dimension (`stride`): element (row, column) lives at
@@ -245,6 +245,26 @@ pub(crate) fn multiply(
             for (value, entry) in target.iter_mut().zip(source) {
                 *value += factor * entry;
             }
+        }
+    }
+}
+
+/// `x += Σ_c coordinates[c] · basis[:, first + c]` for an n-row
+/// column-major basis; zero coordinates are skipped.
+pub(crate) fn add_columns(
+    x: &mut [f64],
+    basis: &[f64],
+    n: usize,
+    first: usize,
+    coordinates: &[f64],
+) {
+    for (offset, &coordinate) in coordinates.iter().enumerate() {
+        if coordinate == 0.0 {
+            continue;
+        }
+        let start = (first + offset) * n;
+        for (value, entry) in x.iter_mut().zip(&basis[start..start + n]) {
+            *value += coordinate * entry;
         }
     }
 }

@@ -113,11 +113,10 @@ pub fn reach(robot_file: &Path, args: ReachArgs) -> Outcome {
 }
 
 pub fn import(args: ImportArgs) -> Outcome {
-    let files = crate::urdf::run_import_command(&args.urdf, &args.robot_file, &args.out)?;
-    println!("stepstack import: wrote");
-    for file in files {
-        println!("  {}", file.display());
-    }
+    // The summary names the soles chosen and every importer warning.
+    let imported = crate::urdf::import(&args.urdf, &args.robot_file)?;
+    let files = imported.write(&args.out)?;
+    print!("{}", imported.summary(&files));
     Ok(ExitCode::SUCCESS)
 }
 
