@@ -119,3 +119,28 @@ fn the_push_reaches_the_plant_only_and_acts_for_its_duration() {
     assert_eq!(pushed_ticks, 100);
     assert!(peak_speed > 0.2 && peak_speed < 20.0 / 58.0, "peak CoM speed {peak_speed:.3} m/s");
 }
+
+#[test]
+fn a_swing_too_weak_to_reach_its_height_lands_all_the_same_and_the_machine_goes_on() {
+    // A leg that cannot lift in time, as with low knee torque limits: with
+    // the swing task's stiffness at 20 1/s² the sole stays below the 2 cm
+    // step height (here it hardly leaves the ground) 0.5 s after lift-off.
+    // The machine must send it down from there and touch down instead of
+    // waiting in its lift phase. A leg this weak cannot catch a 35 N·s push
+    // and the robot falls after the touchdown: what this test holds is the
+    // machine, not the balance.
+    let robot = common::hrp2();
+    let mut settings = PushSettings { mode: Mode::CpStep, pushes: vec![Push { start: 1.0, duration: 0.1, direction_deg: 0.0, impulse: 35.0 }], ..Default::default() };
+    settings.tuning.swing_kp = 20.0;
+    let report = run_push(&robot, &settings, |_| {}).expect("the push runs");
+    println!("{}; {} steps; {:?}", report.end, report.steps, report.events);
+    let timed_out = report.events.iter().position(|e| matches!(e, PushEvent::LiftTimedOut { .. })).expect("the lift times out");
+    let PushEvent::LiftTimedOut { sole, height, time } = report.events[timed_out] else { unreachable!() };
+    assert!(height < settings.tuning.step_height, "the sole was {:.1} cm up", height * 1e2);
+    let touchdown = report.events[timed_out..].iter().find_map(|e| match *e {
+        PushEvent::Touchdown { time: t, sole: s } if s == sole => Some(t),
+        _ => None,
+    });
+    let touchdown = touchdown.expect("the swing sole touches down after its lift timed out");
+    assert!(touchdown - time < 0.5, "touchdown {:.3} s after the timeout", touchdown - time);
+}

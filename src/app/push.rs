@@ -159,6 +159,9 @@ pub enum PushEvent {
     LiftOff { time: f64, sole: usize },
     /// Sole `sole` touched down.
     Touchdown { time: f64, sole: usize },
+    /// Sole `sole`, `height` m above the ground, was still below the step
+    /// height `max_lift_time` after lift-off and was sent down from there.
+    LiftTimedOut { time: f64, sole: usize, height: f64 },
     /// The robot came to rest: double support, CoM slower than [`REST_SPEED`],
     /// ξ inside the support polygon (once after each push or step).
     AtRest { time: f64 },
@@ -179,6 +182,7 @@ impl PushEvent {
             | PushEvent::CapturePointLeftSupport { time }
             | PushEvent::LiftOff { time, .. }
             | PushEvent::Touchdown { time, .. }
+            | PushEvent::LiftTimedOut { time, .. }
             | PushEvent::AtRest { time }
             | PushEvent::RecenterStarted { time, .. }
             | PushEvent::Recentered { time }
@@ -372,6 +376,7 @@ impl Watch {
                     self.events.push(PushEvent::Touchdown { time, sole });
                     anchor = true;
                 }
+                StepEvent::LiftTimedOut { time, sole, height } => self.events.push(PushEvent::LiftTimedOut { time, sole, height }),
                 StepEvent::RecenterStarted { time, sole, .. } => self.events.push(PushEvent::RecenterStarted { time, sole }),
                 StepEvent::Recentered { time } => {
                     self.events.push(PushEvent::Recentered { time });

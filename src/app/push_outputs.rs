@@ -141,7 +141,7 @@ fn plot_events(report: &PushReport) -> Vec<PlotEvent> {
                 PushEvent::Touchdown { .. } => (format!("touchdown {steps}"), EventKind::Touchdown),
                 PushEvent::AtRest { .. } => ("at rest".into(), EventKind::AtRest),
                 PushEvent::Recentered { .. } => ("recentred".into(), EventKind::Goal),
-                PushEvent::RecenterStarted { .. } => return None,
+                PushEvent::RecenterStarted { .. } | PushEvent::LiftTimedOut { .. } => return None,
                 PushEvent::Fell { .. } => ("fall".into(), EventKind::Fall),
             };
             Some(PlotEvent { label, time: event.time(), kind })
@@ -185,6 +185,7 @@ pub fn push_summary(robot: &Robot, settings: &PushSettings, experiment: &PushExp
                 format!("step {steps} lift-off ({} sole)", robot.soles[sole].name)
             }
             PushEvent::Touchdown { .. } => format!("step {steps} touchdown"),
+            PushEvent::LiftTimedOut { height, .. } => format!("step {steps} lift timed out at {:.1} cm, sent down", height * 1e2),
             PushEvent::AtRest { .. } => "at rest".into(),
             PushEvent::RecenterStarted { sole, .. } => format!("back to the nominal stance: {} sole to step", robot.soles[sole].name),
             PushEvent::Recentered { .. } => "back in the nominal stance".into(),
