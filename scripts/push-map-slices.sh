@@ -12,9 +12,10 @@ shift $(( $# > 2 ? 2 : $# ))
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
 bin=target/release/stepstack
+mkdir -p "$out"
 folders=()
 for ((i = 0; i < slices; i++)); do
-    "$bin" push-map "$@" --shard "$i/$slices" --jobs 1 --out "$out/slice_$i" > "$out.slice_$i.log"
+    "$bin" push-map "$@" --shard "$i/$slices" --jobs 1 --out "$out/slice_$i" > "$out/slice_$i.log"
     folders+=("$out/slice_$i")
 done
 "$bin" push-map --merge "${folders[@]}" --out "$out/merged"
