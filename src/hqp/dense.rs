@@ -139,6 +139,166 @@ pub(crate) fn householder_qr(
     steps
 }
 
+/// `y += alpha · x` over the common length.
+#[inline]
+pub(crate) fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (target, value) in y.iter_mut().zip(x) {
+        *target += alpha * value;
+    }
+}
+
+/// Column-pivoted Householder QR of the `rows × columns` matrix in `data`
+/// (column-major, leading dimension `stride`), for matrices whose columns
+/// end in runs of zeros.
+///
+/// `ends[j]` is set to one past the last nonzero entry of column j (then
+/// of the column now at position j). Columns are taken in groups of
+/// increasing end, largest remaining norm first within a group, so that a
+/// reflector never reaches past the end of its own column: the reflectors
+/// of short columns leave the trailing coordinates alone (for the hard
+/// level, the contact rows' reflectors do not touch the force coordinates).
+/// A group is left once its largest remaining norm is `≤ threshold`; the
+/// factorisation stops when no group has a larger one, and that count is
+/// the numerical rank, which is returned. Remaining norms are downdated
+/// after each step and recomputed when cancellation makes them inexact.
+///
+/// On return the upper triangle holds R, the strict lower part the
+/// reflector tails, `tau[..rank]` the reflector scales and
+/// `permutation[j]` the original index of the column now at position j.
+/// `norms` is scratch of `2 · columns` entries.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn pivoted_qr(
+    data: &mut [f64],
+    stride: usize,
+    rows: usize,
+    columns: usize,
+    threshold: f64,
+    permutation: &mut [usize],
+    tau: &mut [f64],
+    ends: &mut [usize],
+    norms: &mut [f64],
+) -> usize {
+    let (norms, exact) = norms.split_at_mut(columns);
+    let threshold_squared = threshold * threshold;
+    for column in 0..columns {
+        permutation[column] = column;
+        let entries = &data[column * stride..column * stride + rows];
+        ends[column] = entries.iter().rposition(|&v| v != 0.0).map_or(0, |last| last + 1);
+        norms[column] = dot(entries, entries);
+        exact[column] = norms[column];
+    }
+    let mut limit = 0;
+    let steps = rows.min(columns);
+    for step in 0..steps {
+        // The best column of the current group, moving to the next group
+        // while this one has nothing above the threshold.
+        let best_column = loop {
+            let mut best = None;
+            let mut best_norm = threshold_squared;
+            let mut next_limit = usize::MAX;
+            for column in step..columns {
+                if ends[column] <= limit {
+                    if norms[column] > best_norm {
+                        best_norm = norms[column];
+                        best = Some(column);
+                    }
+                } else {
+                    next_limit = next_limit.min(ends[column]);
+                }
+            }
+            match best {
+                Some(column) => break column,
+                None if next_limit != usize::MAX => limit = next_limit,
+                None => return step,
+            }
+        };
+        if best_column != step {
+            for row in 0..rows {
+                data.swap(row + step * stride, row + best_column * stride);
+            }
+            permutation.swap(step, best_column);
+            ends.swap(step, best_column);
+            norms.swap(step, best_column);
+            exact.swap(step, best_column);
+        }
+        let end = ends[step];
+        let (head, rest) = data.split_at_mut((step + 1) * stride);
+        let reflector = &mut head[step * stride + step..step * stride + end];
+        let scale = make_reflector(reflector);
+        tau[step] = scale;
+        let reflector_tail = &reflector[1..];
+        for column in step + 1..columns {
+            let start = (column - step - 1) * stride;
+            let target = &mut rest[start + step..start + end];
+            if scale != 0.0 && ends[column] > step {
+                apply_reflector(reflector_tail, scale, target);
+                ends[column] = ends[column].max(end);
+            }
+            let removed = target[0];
+            let remaining = norms[column] - removed * removed;
+            if remaining <= 1e-6 * exact[column] {
+                let column_end = ends[column];
+                let entries = &rest[start + step + 1..start + column_end.max(step + 1)];
+                norms[column] = dot(entries, entries);
+                exact[column] = norms[column];
+            } else {
+                norms[column] = remaining;
+            }
+        }
+    }
+    steps
+}
+
+/// The `width × (width − rank)` row-major block `Q[:, rank..width]` of
+/// `Q = H₀ H₁ ⋯ H_{rank−1}`, the reflectors stored by [`pivoted_qr`] in
+/// `factor` (leading dimension `factor_stride`; reflector k acts on
+/// coordinates `k..ends[k]`), accumulated backwards from `[0; I]`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn null_space_of_reflectors(
+    factor: &[f64],
+    factor_stride: usize,
+    tau: &[f64],
+    ends: &[usize],
+    rank: usize,
+    width: usize,
+    out: &mut [f64],
+    scratch: &mut [f64],
+) {
+    let kept = width - rank;
+    let out = &mut out[..width * kept];
+    out.fill(0.0);
+    for k in 0..kept {
+        out[(rank + k) * kept + k] = 1.0;
+    }
+    let w = &mut scratch[..kept];
+    for step in (0..rank).rev() {
+        let scale = tau[step];
+        if scale == 0.0 {
+            continue;
+        }
+        let end = ends[step];
+        let tail = &factor[step * factor_stride + step + 1..step * factor_stride + end];
+        // w = vᵀ M over rows step..end (v = [1; tail]).
+        w.copy_from_slice(&out[step * kept..(step + 1) * kept]);
+        for (offset, &v) in tail.iter().enumerate() {
+            if v != 0.0 {
+                let row = step + 1 + offset;
+                axpy(v, &out[row * kept..(row + 1) * kept], w);
+            }
+        }
+        if w.iter().all(|&value| value == 0.0) {
+            continue;
+        }
+        axpy(-scale, w, &mut out[step * kept..(step + 1) * kept]);
+        for (offset, &v) in tail.iter().enumerate() {
+            if v != 0.0 {
+                let row = step + 1 + offset;
+                axpy(-scale * v, w, &mut out[row * kept..(row + 1) * kept]);
+            }
+        }
+    }
+}
+
 /// Multiplies the `height × width` block `basis` (column-major, leading
 /// dimension `basis_stride`) from the right by `H₀ H₁ ⋯ H_{count−1}`, the
 /// reflectors stored by [`householder_qr`] in `factor` (leading dimension
@@ -245,26 +405,6 @@ pub(crate) fn multiply(
             for (value, entry) in target.iter_mut().zip(source) {
                 *value += factor * entry;
             }
-        }
-    }
-}
-
-/// `x += Σ_c coordinates[c] · basis[:, first + c]` for an n-row
-/// column-major basis; zero coordinates are skipped.
-pub(crate) fn add_columns(
-    x: &mut [f64],
-    basis: &[f64],
-    n: usize,
-    first: usize,
-    coordinates: &[f64],
-) {
-    for (offset, &coordinate) in coordinates.iter().enumerate() {
-        if coordinate == 0.0 {
-            continue;
-        }
-        let start = (first + offset) * n;
-        for (value, entry) in x.iter_mut().zip(&basis[start..start + n]) {
-            *value += coordinate * entry;
         }
     }
 }

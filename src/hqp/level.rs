@@ -51,11 +51,13 @@ impl Level {
     /// Deactivates every row in place (zero rows and targets, bounds
     /// `(−∞, +∞)`) without allocating.
     pub fn clear(&mut self) {
-        self.equality_matrix.fill(0.0);
-        self.equality_target.fill(0.0);
-        self.inequality_matrix.fill(0.0);
-        self.inequality_lower.fill(f64::NEG_INFINITY);
-        self.inequality_upper.fill(f64::INFINITY);
+        // Through the slices: one contiguous fill each (a memset for the
+        // matrices) instead of an element iterator.
+        self.equality_matrix.as_mut_slice().fill(0.0);
+        self.equality_target.as_mut_slice().fill(0.0);
+        self.inequality_matrix.as_mut_slice().fill(0.0);
+        self.inequality_lower.as_mut_slice().fill(f64::NEG_INFINITY);
+        self.inequality_upper.as_mut_slice().fill(f64::INFINITY);
     }
 
     /// Number of equality rows (rows of A).

@@ -90,6 +90,7 @@
 #![deny(unsafe_code)]
 
 mod active_set;
+mod basis;
 mod cascade;
 mod clarabel_path;
 mod dense;

@@ -154,7 +154,6 @@ impl ActiveSet {
 
     /// `z = Zᵀ (reference − base)`, or 0 without a reference.
     fn reference_coordinates(&mut self, space: &Space) {
-        let n = self.n;
         let z = &mut self.z[..space.columns];
         match space.reference {
             Some(reference) => {
@@ -167,10 +166,7 @@ impl ActiveSet {
                 {
                     *value = target - base;
                 }
-                for (column, value) in z.iter_mut().enumerate() {
-                    let start = (space.first + column) * n;
-                    *value = dense::dot(&space.basis[start..start + n], &self.list.row_scratch);
-                }
+                space.basis.transpose_times(&self.list.row_scratch, z);
             }
             None => z.fill(0.0),
         }

@@ -48,6 +48,7 @@ use self::face::{FaceWork, WorkingSet};
 use self::primal::Objective;
 use self::row_state::RowState;
 use self::rows::RowList;
+use super::basis::BasisBlock;
 use super::dense;
 use super::Level;
 
@@ -58,9 +59,9 @@ const DEPENDENCE: f64 = 1e-10;
 /// The coordinates of a QP: `x = base + Z[:, first..first + columns] z`.
 pub(crate) struct Space<'a> {
     pub(crate) levels: &'a [Level],
-    /// n × n, column-major.
-    pub(crate) basis: &'a [f64],
-    pub(crate) first: usize,
+    /// The basis columns of the QP's coordinates.
+    pub(crate) basis: BasisBlock<'a>,
+    /// Number of coordinates (the block's width).
     pub(crate) columns: usize,
     /// Length n.
     pub(crate) base: &'a [f64],
@@ -231,13 +232,9 @@ impl ActiveSet {
     fn point_from_coordinates(&mut self, space: &Space) {
         let n = self.n;
         self.x[..n].copy_from_slice(space.base);
-        dense::add_columns(
-            &mut self.x[..n],
-            space.basis,
-            n,
-            space.first,
-            &self.z[..space.columns],
-        );
+        space
+            .basis
+            .add_combination(&mut self.x[..n], &self.z[..space.columns]);
     }
 
     /// Values of every row at `x = base + Z z`.
@@ -250,8 +247,7 @@ impl ActiveSet {
 /// Fills `dx = Z p` for the z-space direction `p` and the `slopes` of every
 /// listed row along it.
 fn slopes_along(list: &mut RowList, dx: &mut [f64], space: &Space, p: &[f64]) {
-    let n = dx.len();
     dx.fill(0.0);
-    dense::add_columns(dx, space.basis, n, space.first, p);
+    space.basis.add_combination(dx, p);
     list.products(space, dx, true);
 }

@@ -138,14 +138,8 @@ impl RowList {
         let level = &space.levels[row.level];
         let rows = level.inequality_rows();
         let matrix = level.inequality_matrix.as_slice();
-        for (k, value) in self.row_scratch.iter_mut().enumerate() {
-            *value = matrix[row.row + k * rows];
-        }
         let out = &mut self.normals[i * n..i * n + space.columns];
-        for (column, value) in out.iter_mut().enumerate() {
-            let start = (space.first + column) * n;
-            *value = dense::dot(&space.basis[start..start + n], &self.row_scratch);
-        }
+        space.basis.transpose_times_row(matrix, rows, row.row, out);
         self.normal_norms[i] = dense::dot(out, out).sqrt();
         self.has_normal[i] = true;
     }

@@ -79,8 +79,7 @@ impl ActiveSetQps {
         let limits = self.limits(columns, problem);
         let space = Space {
             levels: problem.levels,
-            basis: problem.subspace.basis.as_slice(),
-            first,
+            basis: problem.subspace.basis.block(first, columns),
             columns,
             base: problem.candidate.as_slice(),
             reference: None,
@@ -121,9 +120,8 @@ impl ActiveSetQps {
         };
         match objective {
             PrimalObjective::Level { rank } => {
-                let equality_rows = problem.levels[problem.index].equality_rows();
                 problem.least_squares.write_objective(
-                    equality_rows,
+                    problem.least_squares.rows(),
                     rank,
                     matrix,
                     target,
@@ -137,8 +135,7 @@ impl ActiveSetQps {
         let limits = self.limits(columns, problem);
         let space = Space {
             levels: problem.levels,
-            basis: problem.subspace.basis.as_slice(),
-            first: 0,
+            basis: problem.subspace.basis.block(0, columns),
             columns,
             base: problem.subspace.point.as_slice(),
             reference: memory.point(problem.index),

@@ -13,102 +13,192 @@ use crate::hqp::{dense, HqpSettings, Level};
 pub(crate) struct LeastSquares {
     n: usize,
     max_equality_rows: usize,
-    /// `b − A x₀`, length `max_equality_rows`.
+    /// The level's nonzero equality rows (the others cannot count as rank
+    /// and only add a constant to the objective).
+    listed: Vec<usize>,
+    /// `b − A x₀` of every equality row, length `max_equality_rows`.
     residual: Vec<f64>,
-    /// `A Z`, column-major with leading dimension `max_equality_rows`.
-    projected: Vec<f64>,
-    /// `(A Z)ᵀ` and then its pivoted QR, leading dimension n.
+    /// `(A Z)ᵀ` of the listed rows and then its pivoted QR, leading
+    /// dimension n.
     factor: Vec<f64>,
     permutation: Vec<usize>,
     tau: Vec<f64>,
+    /// Support of each reflector (see [`dense::pivoted_qr`]).
+    ends: Vec<usize>,
+    /// Scratch of the pivoted QR's column norms.
+    norms: Vec<f64>,
+    /// Q₂ of the last null-space update, row-major, up to n × n.
+    null_space: Vec<f64>,
     /// QR of `R₁ᵀ` for rank-deficient least squares, leading dimension
     /// `max_equality_rows`.
     second_factor: Vec<f64>,
     second_permutation: Vec<usize>,
     second_tau: Vec<f64>,
-    /// `Πᵀ (b − A x₀)`, length `max_equality_rows`.
+    /// `Πᵀ (b − A x₀)` over the listed rows, length `max_equality_rows`.
     permuted_target: Vec<f64>,
     /// Least-squares coordinates y, length n.
     coordinates: Vec<f64>,
     /// Scratch of length max(n, `max_equality_rows`).
     scratch: Vec<f64>,
+    /// Rank and freedom of the last [`solve`](Self::solve).
+    rank: usize,
+    freedom: usize,
 }
 
 impl LeastSquares {
     /// Buffers for x ∈ Rⁿ and levels of at most `max_equality_rows`
     /// equality rows.
     pub(crate) fn new(n: usize, max_equality_rows: usize) -> Self {
+        let wide = n.max(max_equality_rows);
         Self {
             n,
             max_equality_rows,
+            listed: Vec::with_capacity(max_equality_rows),
             residual: vec![0.0; max_equality_rows],
-            projected: vec![0.0; max_equality_rows * n],
             factor: vec![0.0; n * max_equality_rows],
             permutation: vec![0; max_equality_rows],
-            tau: vec![0.0; n.max(max_equality_rows)],
+            tau: vec![0.0; wide],
+            ends: vec![0; wide],
+            norms: vec![0.0; 2 * max_equality_rows],
+            null_space: vec![0.0; n * n],
             second_factor: vec![0.0; max_equality_rows * max_equality_rows],
             second_permutation: vec![0; max_equality_rows],
             second_tau: vec![0.0; max_equality_rows],
             permuted_target: vec![0.0; max_equality_rows],
             coordinates: vec![0.0; n],
-            scratch: vec![0.0; n.max(max_equality_rows)],
+            scratch: vec![0.0; wide],
+            rank: 0,
+            freedom: 0,
         }
     }
 
     /// Rank-revealing least squares of the level's equality rows in the
-    /// freedom of `subspace`. Leaves the minimiser in `candidate`, rotates
-    /// the basis (leading `rank` columns = row space of `A Z`) and keeps
-    /// the factor for a QP objective. Returns the numerical rank.
+    /// freedom of `subspace`. Leaves the minimiser in `candidate` and keeps
+    /// the factor for a QP objective and for the basis update
+    /// ([`rotate_basis`](Self::rotate_basis) or
+    /// [`shrink_basis`](Self::shrink_basis)). Returns the numerical rank.
     pub(crate) fn solve(
         &mut self,
         level: &Level,
-        subspace: &mut Subspace,
+        subspace: &Subspace,
         settings: &HqpSettings,
         candidate: &mut DVector<f64>,
     ) -> usize {
         let n = self.n;
-        let rows = level.equality_rows();
         let freedom = subspace.freedom;
+        let threshold = settings.rank_tolerance * self.list_rows(level);
         self.project(level, subspace);
-        let threshold = settings.rank_tolerance * self.largest_row_norm(level);
-        let rank = dense::householder_qr(
+        let rows = self.listed.len();
+        let rank = dense::pivoted_qr(
             &mut self.factor,
             n,
             freedom,
             rows,
-            true,
             threshold,
             &mut self.permutation,
             &mut self.tau,
+            &mut self.ends,
+            &mut self.norms,
         );
-        subspace.basis_is_identity &= rank == 0;
-        dense::apply_reflectors_right(
-            subspace.basis.as_mut_slice(),
-            n,
-            n,
-            freedom,
-            &self.factor,
-            n,
-            &self.tau,
-            rank,
-            &mut self.scratch,
-        );
+        self.rank = rank;
+        self.freedom = freedom;
         for row in 0..rows {
-            self.permuted_target[row] = self.residual[self.permutation[row]];
+            self.permuted_target[row] = self.residual[self.listed[self.permutation[row]]];
         }
         self.solve_coordinates(rows, rank);
+        // The candidate x₀ + Z Q [y; 0], without rotating Z.
+        let rotated = &mut self.scratch[..freedom];
+        rotated.fill(0.0);
+        rotated[..rank].copy_from_slice(&self.coordinates[..rank]);
+        for step in (0..rank).rev() {
+            let end = self.ends[step];
+            let tail = &self.factor[step * n + step + 1..step * n + end];
+            dense::apply_reflector(tail, self.tau[step], &mut rotated[step..end]);
+        }
         candidate.copy_from(&subspace.point);
-        dense::add_columns(
-            candidate.as_mut_slice(),
-            subspace.basis.as_slice(),
-            n,
-            0,
-            &self.coordinates[..rank],
-        );
+        subspace
+            .basis
+            .all()
+            .add_combination(candidate.as_mut_slice(), rotated);
         rank
     }
 
-    /// `b − A x₀` into `residual` and `(A Z)ᵀ` into `factor`.
+    /// Rotates Z by the last solve's reflectors: its leading `rank` columns
+    /// then span the row space of `A Z` and the rest its null space (what
+    /// the level's QPs work in).
+    pub(crate) fn rotate_basis(&self, subspace: &mut Subspace) {
+        if self.rank == 0 {
+            return;
+        }
+        subspace
+            .basis
+            .rotate(&self.factor, self.n, &self.tau, &self.ends, self.rank);
+        subspace.basis_is_identity = false;
+    }
+
+    /// Z replaced by the null space of `A Z` after a level that needed no
+    /// QP: the rotation and the drop of the leading `rank` columns, or the
+    /// product with the null-space block Q₂ when that costs fewer
+    /// operations (a level of high rank).
+    pub(crate) fn shrink_basis(&mut self, subspace: &mut Subspace) {
+        let (n, rank, freedom) = (self.n, self.rank, self.freedom);
+        if rank == 0 {
+            return;
+        }
+        let kept = freedom - rank;
+        let reach: usize = (0..rank).map(|step| self.ends[step] - step).sum();
+        let rotation_cost = n * reach;
+        let product = if subspace.basis_is_identity { n } else { n * freedom };
+        let null_space_cost = kept * reach + product * kept / 2;
+        if null_space_cost < rotation_cost {
+            dense::null_space_of_reflectors(
+                &self.factor,
+                n,
+                &self.tau,
+                &self.ends,
+                rank,
+                freedom,
+                &mut self.null_space,
+                &mut self.scratch,
+            );
+            subspace.multiply_null_space(&self.null_space, rank);
+        } else {
+            subspace
+                .basis
+                .rotate(&self.factor, n, &self.tau, &self.ends, rank);
+            subspace.keep_null_space(rank);
+        }
+        subspace.basis_is_identity = false;
+    }
+
+    /// Lists the level's nonzero equality rows and returns the largest
+    /// norm of its (unprojected) rows, the scale of its rank tolerance: a
+    /// row that lies entirely in the span of higher levels projects to
+    /// round-off noise, which must not count as rank however it compares
+    /// with the other projected rows.
+    fn list_rows(&mut self, level: &Level) -> f64 {
+        let rows = level.equality_rows();
+        let matrix = level.equality_matrix.as_slice();
+        let norms = &mut self.scratch[..rows];
+        norms.fill(0.0);
+        for column in matrix.chunks_exact(rows.max(1)).take(self.n) {
+            for (norm, value) in norms.iter_mut().zip(column) {
+                *norm += value * value;
+            }
+        }
+        self.listed.clear();
+        let mut largest: f64 = 0.0;
+        for (row, &norm) in norms.iter().enumerate() {
+            if norm > 0.0 {
+                self.listed.push(row);
+            }
+            largest = largest.max(norm);
+        }
+        largest.sqrt()
+    }
+
+    /// `b − A x₀` into `residual` and `(A Z)ᵀ` of the listed rows into
+    /// `factor`.
     fn project(&mut self, level: &Level, subspace: &Subspace) {
         let n = self.n;
         let rows = level.equality_rows();
@@ -133,52 +223,17 @@ impl LeastSquares {
         }
         if subspace.basis_is_identity {
             // Z = I (nothing solved yet): A Z is A, skip the product.
-            for row in 0..rows {
+            for (j, &row) in self.listed.iter().enumerate() {
                 for column in 0..freedom {
-                    self.factor[column + row * n] = matrix[row + column * rows];
+                    self.factor[column + j * n] = matrix[row + column * rows];
                 }
             }
         } else {
-            let projected_stride = self.max_equality_rows;
-            dense::multiply(
-                matrix,
-                rows,
-                subspace.basis.as_slice(),
-                n,
-                &mut self.projected,
-                projected_stride,
-                rows,
-                n,
-                freedom,
-            );
-            for row in 0..rows {
-                for column in 0..freedom {
-                    self.factor[column + row * n] = self.projected[row + column * projected_stride];
-                }
-            }
+            subspace
+                .basis
+                .all()
+                .rows_times(matrix, rows, &self.listed, &mut self.factor, n);
         }
-    }
-
-    /// The largest norm of the level's unprojected equality rows, the scale
-    /// of its rank tolerance: a row that lies entirely in the span of
-    /// higher levels projects to round-off noise, which must not count as
-    /// rank however it compares with the other projected rows.
-    fn largest_row_norm(&mut self, level: &Level) -> f64 {
-        let rows = level.equality_rows();
-        let matrix = level.equality_matrix.as_slice();
-        self.scratch[..rows].fill(0.0);
-        for column in 0..self.n {
-            for (norm, value) in self.scratch[..rows]
-                .iter_mut()
-                .zip(&matrix[column * rows..(column + 1) * rows])
-            {
-                *norm += value * value;
-            }
-        }
-        self.scratch[..rows]
-            .iter()
-            .fold(0.0_f64, |a, &b| a.max(b))
-            .sqrt()
     }
 
     /// The coordinates y of the least-squares point. `A Z = Π R₁ᵀ Q₁ᵀ`, so
@@ -227,23 +282,14 @@ impl LeastSquares {
     /// orthonormal, so z = t = −Zᵀ x₀ (kept for
     /// [`write_minimum_norm_objective`](Self::write_minimum_norm_objective)).
     pub(crate) fn minimum_norm(&mut self, subspace: &Subspace, candidate: &mut DVector<f64>) {
-        let n = self.n;
         let freedom = subspace.freedom;
-        let basis = subspace.basis.as_slice();
-        for column in 0..freedom {
-            self.coordinates[column] = -dense::dot(
-                &basis[column * n..(column + 1) * n],
-                subspace.point.as_slice(),
-            );
+        let basis = subspace.basis.all();
+        basis.transpose_times(subspace.point.as_slice(), &mut self.coordinates);
+        for value in &mut self.coordinates[..freedom] {
+            *value = -*value;
         }
         candidate.copy_from(&subspace.point);
-        dense::add_columns(
-            candidate.as_mut_slice(),
-            basis,
-            n,
-            0,
-            &self.coordinates[..freedom],
-        );
+        basis.add_combination(candidate.as_mut_slice(), &self.coordinates[..freedom]);
     }
 
     /// The level's least-squares objective (the level has `rows` equality
@@ -306,6 +352,12 @@ impl LeastSquares {
             matrix[k + k * columns] = 1.0;
         }
         target.copy_from_slice(&self.coordinates[..columns]);
+    }
+
+    /// Number of listed (nonzero) equality rows of the last solve: the
+    /// columns of [`factor`](Self::factor).
+    pub(crate) fn rows(&self) -> usize {
+        self.listed.len()
     }
 
     /// The pivoted QR factor of `(A Z)ᵀ` (leading dimension n).

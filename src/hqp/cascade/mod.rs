@@ -188,7 +188,7 @@ impl Cascade {
         if has_equalities && state.subspace.freedom > 0 {
             rank = state.least_squares.solve(
                 level,
-                &mut state.subspace,
+                &state.subspace,
                 settings,
                 &mut state.candidate,
             );
@@ -214,7 +214,14 @@ impl Cascade {
         let mut status = LevelStatus::Optimal;
         let mut accepted = true;
         let mut stats = QpStats::default();
-        if violated.total > 0 && self.state.subspace.freedom > 0 {
+        let needs_qp = violated.total > 0 && self.state.subspace.freedom > 0;
+        if needs_qp {
+            // The QPs work in the rotated basis: its leading `rank` columns
+            // carry the level's objective.
+            if rank > 0 {
+                let state = &mut self.state;
+                state.least_squares.rotate_basis(&mut state.subspace);
+            }
             method = LevelMethod::QuadraticProgram;
             let solved;
             (status, solved) = self.solve_level_qps(levels, index, rank, own, settings, &mut stats);
@@ -229,7 +236,11 @@ impl Cascade {
         if accepted {
             state.subspace.point.copy_from(&state.candidate);
             if rank > 0 {
-                state.subspace.keep_null_space(rank);
+                if needs_qp {
+                    state.subspace.keep_null_space(rank);
+                } else {
+                    state.least_squares.shrink_basis(&mut state.subspace);
+                }
             }
         }
         let (slack_norm, met) = state.held.hold(

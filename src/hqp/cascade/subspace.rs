@@ -1,16 +1,16 @@
 //! The affine set `x₀ + Z z` the solved levels leave: a point x₀ at their
 //! optimum and an orthonormal basis Z of the freedom left.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 
-/// x₀ and Z; Z is kept as the leading `freedom` columns of an n × n
-/// orthonormal basis.
+use crate::hqp::basis::Basis;
+
+/// x₀ and Z (see [`Basis`] for its storage).
 pub(crate) struct Subspace {
     pub(crate) n: usize,
     /// x₀, length n.
     pub(crate) point: DVector<f64>,
-    /// Column-major n × n; its first `freedom` columns are Z.
-    pub(crate) basis: DMatrix<f64>,
+    pub(crate) basis: Basis,
     pub(crate) freedom: usize,
     /// Z is still the identity (lets the first level skip `A Z`).
     pub(crate) basis_is_identity: bool,
@@ -22,7 +22,7 @@ impl Subspace {
         Self {
             n,
             point: DVector::zeros(n),
-            basis: DMatrix::identity(n, n),
+            basis: Basis::new(n),
             freedom: n,
             basis_is_identity: true,
         }
@@ -31,7 +31,7 @@ impl Subspace {
     /// Back to the whole of Rⁿ around x₀ = 0, without allocating.
     pub(crate) fn reset(&mut self) {
         self.point.fill(0.0);
-        self.basis.fill_with_identity();
+        self.basis.reset();
         self.basis_is_identity = true;
         self.freedom = self.n;
     }
@@ -40,11 +40,14 @@ impl Subspace {
     /// rotated the basis, those span the row space of `A Z` and the rest
     /// its null space, the freedom the lower levels keep.
     pub(crate) fn keep_null_space(&mut self, rank: usize) {
-        let n = self.n;
-        let data = self.basis.as_mut_slice();
-        for column in 0..self.freedom - rank {
-            data.copy_within((column + rank) * n..(column + rank + 1) * n, column * n);
-        }
+        self.basis.keep_null_space(rank);
+        self.freedom -= rank;
+    }
+
+    /// Z Q₂ (the null-space columns of the rotation, see
+    /// [`Basis::multiply_null_space`]) in place of Z.
+    pub(crate) fn multiply_null_space(&mut self, q2: &[f64], rank: usize) {
+        self.basis.multiply_null_space(q2, rank);
         self.freedom -= rank;
     }
 }

@@ -61,17 +61,15 @@ impl ClarabelPath {
                 }
             }
             Objective::MinimumNorm => {
-                let basis = problem.subspace.basis.as_slice();
+                let basis = problem.subspace.basis.block(spec.first_column, columns);
+                basis.transpose_times(self.base.as_slice(), &mut self.qp.linear);
                 for column in 0..columns {
                     *self.qp.hessian_entry(column, column) = 1.0;
-                    let start = (spec.first_column + column) * n;
-                    self.qp.linear[column] =
-                        dense::dot(&basis[start..start + n], self.base.as_slice());
                 }
             }
             Objective::LeastSquares { rank, stage } => {
                 // ‖R₁ᵀ y − s‖² with R₁ = leading rows of the factor.
-                let rows = problem.levels[problem.index].equality_rows();
+                let rows = problem.least_squares.rows();
                 let factor = problem.least_squares.factor();
                 let permuted_target = problem.least_squares.permuted_target();
                 let mut largest: f64 = 0.0;
@@ -121,17 +119,16 @@ impl ClarabelPath {
             let own_level = level_index >= held.count();
             let matrix = level.inequality_matrix.as_slice();
             let stride = self.max_inequality_rows;
-            dense::multiply(
-                matrix,
-                rows,
-                &problem.subspace.basis.as_slice()[spec.first_column * n..],
-                n,
-                &mut self.row_projection,
-                stride,
-                rows,
-                n,
-                columns,
-            );
+            let basis = problem.subspace.basis.block(spec.first_column, columns);
+            for row in 0..rows {
+                if !self.working[level_index][row] {
+                    continue;
+                }
+                basis.transpose_times_row(matrix, rows, row, &mut self.row_buffer);
+                for column in 0..columns {
+                    self.row_projection[row + column * stride] = self.row_buffer[column];
+                }
+            }
             dense::multiply(
                 matrix,
                 rows,

@@ -303,13 +303,11 @@ impl ClarabelPath {
                 return (status, iterations);
             }
             trial.copy_from(&self.base);
-            dense::add_columns(
-                trial.as_mut_slice(),
-                problem.subspace.basis.as_slice(),
-                problem.subspace.n,
-                spec.first_column,
-                &self.qp.solution[..spec.columns],
-            );
+            problem
+                .subspace
+                .basis
+                .block(spec.first_column, spec.columns)
+                .add_combination(trial.as_mut_slice(), &self.qp.solution[..spec.columns]);
             if !trial.iter().all(|value| value.is_finite()) {
                 return (LevelStatus::NumericalError, iterations);
             }

@@ -1,0 +1,223 @@
+//! The orthonormal basis Z of the freedom the solved levels leave, stored
+//! by rows, and the products every level and QP takes with it.
+//!
+//! Z is an n × n row-major buffer of which columns `offset..n` are the
+//! current basis: a row of Z (the coordinates of one entry of x) is
+//! contiguous, so that
+//!
+//! * `A Z` for a level's rows is a sum of rows of Z, one per nonzero entry
+//!   of A: a posture or joint-limit row (one nonzero) costs a copy, a task
+//!   row over v̇ skips the force rows of Z;
+//! * the rotation `Z ← Z H₀ ⋯ H_{r−1}` by a level's Householder reflectors
+//!   is a dot and an axpy on each row, and skips rows the reflector does not
+//!   reach;
+//! * dropping the leading `rank` columns after a level only moves `offset`.
+
+use super::dense;
+
+/// A block of columns `first..first + columns` of the current basis.
+#[derive(Clone, Copy)]
+pub(crate) struct BasisBlock<'a> {
+    /// n × n row-major.
+    data: &'a [f64],
+    n: usize,
+    /// Position of the block's first column within a row.
+    start: usize,
+    pub(crate) columns: usize,
+}
+
+impl<'a> BasisBlock<'a> {
+    /// Row `i` of the block (length `columns`).
+    #[inline]
+    pub(crate) fn row(&self, i: usize) -> &'a [f64] {
+        let begin = i * self.n + self.start;
+        &self.data[begin..begin + self.columns]
+    }
+
+    /// `x += Z z` (x of length n, z of length `columns`).
+    pub(crate) fn add_combination(&self, x: &mut [f64], z: &[f64]) {
+        let z = &z[..self.columns];
+        for (i, value) in x.iter_mut().enumerate().take(self.n) {
+            *value += dense::dot(self.row(i), z);
+        }
+    }
+
+    /// `out = Zᵀ v` (v of length n, out of length `columns`).
+    pub(crate) fn transpose_times(&self, v: &[f64], out: &mut [f64]) {
+        let out = &mut out[..self.columns];
+        out.fill(0.0);
+        for (i, &value) in v.iter().enumerate().take(self.n) {
+            if value != 0.0 {
+                dense::axpy(value, self.row(i), out);
+            }
+        }
+    }
+
+    /// `out = Zᵀ cᵀ` for row `row` of the column-major `rows × n` matrix
+    /// `matrix`: one axpy per nonzero entry of the row.
+    pub(crate) fn transpose_times_row(
+        &self,
+        matrix: &[f64],
+        rows: usize,
+        row: usize,
+        out: &mut [f64],
+    ) {
+        let out = &mut out[..self.columns];
+        out.fill(0.0);
+        for k in 0..self.n {
+            let value = matrix[row + k * rows];
+            if value != 0.0 {
+                dense::axpy(value, self.row(k), out);
+            }
+        }
+    }
+
+    /// `(A Z)[r, :]` for the listed rows r of the column-major `rows × n`
+    /// matrix `matrix`: the j-th listed row goes to
+    /// `out[j * out_stride..j * out_stride + columns]`.
+    pub(crate) fn rows_times(
+        &self,
+        matrix: &[f64],
+        rows: usize,
+        listed: &[usize],
+        out: &mut [f64],
+        out_stride: usize,
+    ) {
+        for j in 0..listed.len() {
+            out[j * out_stride..j * out_stride + self.columns].fill(0.0);
+        }
+        for k in 0..self.n {
+            let column = &matrix[k * rows..(k + 1) * rows];
+            let basis_row = self.row(k);
+            for (j, &r) in listed.iter().enumerate() {
+                let value = column[r];
+                if value != 0.0 {
+                    dense::axpy(
+                        value,
+                        basis_row,
+                        &mut out[j * out_stride..j * out_stride + self.columns],
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// The row-major basis buffer and its current window of columns.
+pub(crate) struct Basis {
+    n: usize,
+    /// n × n row-major; columns `offset..n` are Z.
+    data: Vec<f64>,
+    offset: usize,
+    /// Scratch of one row.
+    row: Vec<f64>,
+}
+
+impl Basis {
+    /// The identity of Rⁿ.
+    pub(crate) fn new(n: usize) -> Self {
+        let mut basis = Self {
+            n,
+            data: vec![0.0; n * n],
+            offset: 0,
+            row: vec![0.0; n],
+        };
+        basis.reset();
+        basis
+    }
+
+    /// Back to the identity, without allocating.
+    pub(crate) fn reset(&mut self) {
+        let n = self.n;
+        self.data.fill(0.0);
+        for i in 0..n {
+            self.data[i * n + i] = 1.0;
+        }
+        self.offset = 0;
+    }
+
+    /// Number of columns of Z.
+    pub(crate) fn freedom(&self) -> usize {
+        self.n - self.offset
+    }
+
+    /// Columns `first..first + columns` of Z.
+    pub(crate) fn block(&self, first: usize, columns: usize) -> BasisBlock<'_> {
+        debug_assert!(first + columns <= self.freedom());
+        BasisBlock {
+            data: &self.data,
+            n: self.n,
+            start: self.offset + first,
+            columns,
+        }
+    }
+
+    /// All of Z.
+    pub(crate) fn all(&self) -> BasisBlock<'_> {
+        self.block(0, self.freedom())
+    }
+
+    /// `Z ← Z H₀ H₁ ⋯ H_{count−1}` for the reflectors stored by
+    /// [`dense::householder_qr`] in `factor` (leading dimension
+    /// `factor_stride`; reflector k acts on coordinates `k..ends[k]`, its
+    /// entries beyond `ends[k]` being zero). A row the reflector does not
+    /// reach (zero dot product) is left as it is.
+    pub(crate) fn rotate(
+        &mut self,
+        factor: &[f64],
+        factor_stride: usize,
+        tau: &[f64],
+        ends: &[usize],
+        count: usize,
+    ) {
+        let (n, offset) = (self.n, self.offset);
+        for i in 0..n {
+            let row = &mut self.data[i * n + offset..(i + 1) * n];
+            for step in 0..count {
+                let scale = tau[step];
+                if scale == 0.0 {
+                    continue;
+                }
+                let end = ends[step];
+                let tail = &factor[step * factor_stride + step + 1..step * factor_stride + end];
+                let target = &mut row[step..end];
+                let projection = target[0] + dense::dot(tail, &target[1..]);
+                if projection == 0.0 {
+                    continue;
+                }
+                let factor_value = scale * projection;
+                target[0] -= factor_value;
+                dense::axpy(-factor_value, tail, &mut target[1..]);
+            }
+        }
+    }
+
+    /// `Z ← Z Q₂`: keeps only the null-space columns `rank..freedom` of the
+    /// rotation by the reflectors (as [`rotate`](Self::rotate) followed by
+    /// [`keep_null_space`](Self::keep_null_space)), from `q2`, the
+    /// `freedom × (freedom − rank)` row-major block of Q = H₀ ⋯ H_{rank−1}
+    /// (see [`dense::null_space_of_reflectors`]). Row i of the new basis is
+    /// row i of Z times Q₂, written in place.
+    pub(crate) fn multiply_null_space(&mut self, q2: &[f64], rank: usize) {
+        let (n, offset) = (self.n, self.offset);
+        let freedom = n - offset;
+        let kept = freedom - rank;
+        let scratch = &mut self.row[..kept];
+        for i in 0..n {
+            let row = &mut self.data[i * n + offset..(i + 1) * n];
+            scratch.fill(0.0);
+            for (k, &value) in row.iter().enumerate() {
+                if value != 0.0 {
+                    dense::axpy(value, &q2[k * kept..(k + 1) * kept], scratch);
+                }
+            }
+            row[rank..].copy_from_slice(scratch);
+        }
+        self.offset += rank;
+    }
+
+    /// Z without its leading `rank` columns.
+    pub(crate) fn keep_null_space(&mut self, rank: usize) {
+        self.offset += rank;
+    }
+}
