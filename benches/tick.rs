@@ -131,12 +131,26 @@ fn stepping(robot: &Arc<Robot>) {
 }
 
 fn main() {
-    // `cargo bench -- <filter>` passes extra arguments; none are needed.
+    // `cargo bench --bench tick -- standing` runs only the parts whose name
+    // holds one of the words given (physics, model, standing, reaching,
+    // cp-step); cargo's own `--bench` flag is not a filter.
+    let filters: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
+    let wanted = |name: &str| filters.is_empty() || filters.iter().any(|f| name.contains(f.as_str()));
     let robot = robot();
     println!("stepstack benchmarks: medians of closed-loop ticks (release build)");
-    println!("physics step (mj_step)  {}", micros(physics_step(&robot)));
-    println!("model-layer update      {}", micros(model_update(&robot)));
-    stack(&robot, "standing.toml", 3.0);
-    stack(&robot, "reaching.toml", 3.0);
-    stepping(&robot);
+    if wanted("physics") {
+        println!("physics step (mj_step)  {}", micros(physics_step(&robot)));
+    }
+    if wanted("model") {
+        println!("model-layer update      {}", micros(model_update(&robot)));
+    }
+    if wanted("standing") {
+        stack(&robot, "standing.toml", 3.0);
+    }
+    if wanted("reaching") {
+        stack(&robot, "reaching.toml", 3.0);
+    }
+    if wanted("cp-step") {
+        stepping(&robot);
+    }
 }

@@ -72,6 +72,16 @@ impl<'a> BasisBlock<'a> {
         }
     }
 
+    /// `out = Zᵀ c` for a row c given by its nonzeros (`columns`,
+    /// `values`): one axpy per nonzero.
+    pub(crate) fn transpose_times_sparse(&self, columns: &[usize], values: &[f64], out: &mut [f64]) {
+        let out = &mut out[..self.columns];
+        out.fill(0.0);
+        for (&column, &value) in columns.iter().zip(values) {
+            dense::axpy(value, self.row(column), out);
+        }
+    }
+
     /// `(A Z)[r, :]` for the listed rows r of the column-major `rows × n`
     /// matrix `matrix`: the j-th listed row goes to
     /// `out[j * out_stride..j * out_stride + columns]`.

@@ -98,6 +98,7 @@ mod error;
 mod level;
 mod report;
 mod settings;
+mod sparse;
 mod validate;
 mod warm_start;
 

@@ -103,6 +103,9 @@ fn value_issue(index: usize, level: &Level) -> Option<InputIssue> {
         (LevelField::EqualityMatrix, &level.equality_matrix),
         (LevelField::InequalityMatrix, &level.inequality_matrix),
     ] {
+        if all_finite(matrix.as_slice()) {
+            continue;
+        }
         if let Some(position) = matrix
             .as_slice()
             .iter()
@@ -143,6 +146,24 @@ fn value_issue(index: usize, level: &Level) -> Option<InputIssue> {
         }
     }
     None
+}
+
+/// Every entry finite: `v · 0` is ±0 for a finite v and NaN otherwise, and
+/// a sum of them in eight lanes (which vectorises, unlike a search that
+/// stops early) is NaN exactly when one is.
+fn all_finite(values: &[f64]) -> bool {
+    let mut partial = [0.0; 8];
+    let chunks = values.chunks_exact(8);
+    let mut tail = 0.0;
+    for value in chunks.remainder() {
+        tail += value * 0.0;
+    }
+    for chunk in chunks {
+        for lane in 0..8 {
+            partial[lane] += chunk[lane] * 0.0;
+        }
+    }
+    (partial.iter().sum::<f64>() + tail) == 0.0
 }
 
 #[cfg(test)]

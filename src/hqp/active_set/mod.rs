@@ -49,8 +49,8 @@ use self::primal::Objective;
 use self::row_state::RowState;
 use self::rows::RowList;
 use super::basis::BasisBlock;
+use super::sparse::SparseRows;
 use super::dense;
-use super::Level;
 
 /// A row counts as linearly dependent on the working set when its part
 /// orthogonal to the working normals is below this fraction of its norm.
@@ -58,7 +58,8 @@ const DEPENDENCE: f64 = 1e-10;
 
 /// The coordinates of a QP: `x = base + Z[:, first..first + columns] z`.
 pub(crate) struct Space<'a> {
-    pub(crate) levels: &'a [Level],
+    /// The nonzeros of every level's inequality rows.
+    pub(crate) sparse: &'a [SparseRows],
     /// The basis columns of the QP's coordinates.
     pub(crate) basis: BasisBlock<'a>,
     /// Number of coordinates (the block's width).
@@ -142,7 +143,7 @@ impl ActiveSet {
         let wide = n.max(stacked_rows).max(1);
         Self {
             n,
-            list: RowList::new(n, total_rows, max_level_rows, levels),
+            list: RowList::new(n, total_rows, levels),
             z: vec![0.0; n],
             x: vec![0.0; n],
             dx: vec![0.0; n],

@@ -50,15 +50,13 @@ pub(super) struct RowList {
     pub(super) has_normal: Vec<bool>,
     /// ‖Zᵀc‖ once projected.
     pub(super) normal_norms: Vec<f64>,
-    level_scratch: Vec<f64>,
     /// Scratch of length n.
     pub(super) row_scratch: Vec<f64>,
 }
 
 impl RowList {
-    /// Room for `total_rows` rows from at most `levels` levels of at most
-    /// `max_level_rows` rows each, over x ∈ Rⁿ.
-    pub(super) fn new(n: usize, total_rows: usize, max_level_rows: usize, levels: usize) -> Self {
+    /// Room for `total_rows` rows from at most `levels` levels, over x ∈ Rⁿ.
+    pub(super) fn new(n: usize, total_rows: usize, levels: usize) -> Self {
         Self {
             n,
             rows: Vec::with_capacity(total_rows),
@@ -70,7 +68,6 @@ impl RowList {
             normals: vec![0.0; total_rows * n],
             has_normal: vec![false; total_rows],
             normal_norms: vec![0.0; total_rows],
-            level_scratch: vec![0.0; max_level_rows.max(1)],
             row_scratch: vec![0.0; n],
         }
     }
@@ -102,28 +99,15 @@ impl RowList {
 
     /// `c_i · y` for every listed row, into `slopes` or `values`.
     pub(super) fn products(&mut self, space: &Space, y: &[f64], into_slopes: bool) {
-        let n = self.n;
         let out = if into_slopes {
             &mut self.slopes
         } else {
             &mut self.values
         };
         for &(level_index, start, end) in &self.segments {
-            let level = &space.levels[level_index];
-            let rows = level.inequality_rows();
-            dense::multiply(
-                level.inequality_matrix.as_slice(),
-                rows,
-                y,
-                n,
-                &mut self.level_scratch,
-                rows,
-                rows,
-                n,
-                1,
-            );
+            let sparse = &space.sparse[level_index];
             for (value, row) in out[start..end].iter_mut().zip(&self.rows[start..end]) {
-                *value = self.level_scratch[row.row];
+                *value = sparse.row_dot(row.row, y);
             }
         }
     }
@@ -135,11 +119,9 @@ impl RowList {
         }
         let n = self.n;
         let row = self.rows[i];
-        let level = &space.levels[row.level];
-        let rows = level.inequality_rows();
-        let matrix = level.inequality_matrix.as_slice();
+        let (columns, values) = space.sparse[row.level].row(row.row);
         let out = &mut self.normals[i * n..i * n + space.columns];
-        space.basis.transpose_times_row(matrix, rows, row.row, out);
+        space.basis.transpose_times_sparse(columns, values, out);
         self.normal_norms[i] = dense::dot(out, out).sqrt();
         self.has_normal[i] = true;
     }

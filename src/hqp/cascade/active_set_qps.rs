@@ -7,7 +7,6 @@ use nalgebra::DVector;
 use super::held::{is_active, row_tolerance};
 use super::{OwnRows, Problem};
 use crate::hqp::active_set::{ActiveSet, Limits, Outcome, Role, Row, Space, Status};
-use crate::hqp::dense;
 use crate::hqp::warm_start::{QpSolverKind, WarmStart};
 
 /// Iteration limit of an active-set solve, per coordinate and row of the
@@ -78,7 +77,7 @@ impl ActiveSetQps {
         }
         let limits = self.limits(columns, problem);
         let space = Space {
-            levels: problem.levels,
+            sparse: problem.held.sparse(),
             basis: problem.subspace.basis.block(first, columns),
             columns,
             base: problem.candidate.as_slice(),
@@ -134,7 +133,7 @@ impl ActiveSetQps {
         }
         let limits = self.limits(columns, problem);
         let space = Space {
-            levels: problem.levels,
+            sparse: problem.held.sparse(),
             basis: problem.subspace.basis.block(0, columns),
             columns,
             base: problem.subspace.point.as_slice(),
@@ -170,7 +169,6 @@ impl ActiveSetQps {
         solver: QpSolverKind,
     ) -> bool {
         let tolerance = problem.settings.feasibility_tolerance;
-        let n = problem.subspace.n;
         let held = problem.held;
         let hints = memory.hints(problem.index, solver);
         self.solver.clear();
@@ -182,17 +180,8 @@ impl ActiveSetQps {
             }
             let own_level = level_index >= held.count();
             if contain_point && !own_level {
-                dense::multiply(
-                    level.inequality_matrix.as_slice(),
-                    rows,
-                    problem.subspace.point.as_slice(),
-                    n,
-                    &mut self.scratch,
-                    rows,
-                    rows,
-                    n,
-                    1,
-                );
+                held.sparse()[level_index]
+                    .multiply(problem.subspace.point.as_slice(), &mut self.scratch);
             }
             let (lower_bounds, upper_bounds) = held.bounds(level_index, level);
             for row in 0..rows {

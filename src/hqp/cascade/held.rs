@@ -5,6 +5,7 @@
 use nalgebra::DVector;
 
 use super::{OwnRows, Problem};
+use crate::hqp::sparse::SparseRows;
 use crate::hqp::validate::LevelShape;
 use crate::hqp::{dense, Level};
 
@@ -18,6 +19,8 @@ pub(crate) struct HeldRows {
     count: usize,
     /// Euclidean norm of every inequality row of every level.
     row_norms: Vec<Vec<f64>>,
+    /// The nonzeros of every level's inequality rows.
+    sparse: Vec<SparseRows>,
 }
 
 /// Counts of rows violated at a point.
@@ -30,8 +33,8 @@ pub(crate) struct Violations {
 }
 
 impl HeldRows {
-    /// An empty held set for levels of the given shapes.
-    pub(crate) fn new(shapes: &[LevelShape]) -> Self {
+    /// An empty held set for x ∈ Rⁿ and levels of the given shapes.
+    pub(crate) fn new(n: usize, shapes: &[LevelShape]) -> Self {
         Self {
             lower: shapes
                 .iter()
@@ -46,27 +49,26 @@ impl HeldRows {
                 .iter()
                 .map(|s| vec![0.0; s.inequality_rows])
                 .collect(),
+            sparse: shapes
+                .iter()
+                .map(|s| SparseRows::new(s.inequality_rows, n))
+                .collect(),
         }
     }
 
-    /// Empties the held set and computes the row norms of `levels`.
+    /// Empties the held set and gathers the inequality rows of `levels`
+    /// (their nonzeros and norms).
     pub(crate) fn reset(&mut self, levels: &[Level]) {
         self.count = 0;
-        for (norms, level) in self.row_norms.iter_mut().zip(levels) {
-            let matrix = &level.inequality_matrix;
-            norms.fill(0.0);
-            let rows = matrix.nrows();
-            if rows > 0 {
-                for column in matrix.as_slice().chunks_exact(rows) {
-                    for (norm, value) in norms.iter_mut().zip(column) {
-                        *norm += value * value;
-                    }
-                }
-            }
-            for norm in norms.iter_mut() {
-                *norm = norm.sqrt();
-            }
+        for ((sparse, norms), level) in self.sparse.iter_mut().zip(&mut self.row_norms).zip(levels) {
+            sparse.gather(&level.inequality_matrix, norms);
         }
+    }
+
+    /// The nonzeros of every level's inequality rows (as of the last
+    /// [`reset`](Self::reset)).
+    pub(crate) fn sparse(&self) -> &[SparseRows] {
+        &self.sparse
     }
 
     /// Number of levels whose rows are held (`0..count`).
@@ -135,17 +137,7 @@ impl HeldRows {
         }
         let rows = level.inequality_rows();
         if rows > 0 {
-            dense::multiply(
-                level.inequality_matrix.as_slice(),
-                rows,
-                point.as_slice(),
-                n,
-                values,
-                rows,
-                rows,
-                n,
-                1,
-            );
+            self.sparse[index].multiply(point.as_slice(), values);
             for (row, &value) in values[..rows].iter().enumerate() {
                 let lower = level.inequality_lower[row];
                 let upper = level.inequality_upper[row];
@@ -191,7 +183,6 @@ impl Problem<'_> {
         flags: &mut [Vec<bool>],
         values: &mut [f64],
     ) -> Violations {
-        let n = x.len();
         let tolerance = self.settings.feasibility_tolerance;
         let mut result = Violations::default();
         let last = self.listed_levels(own);
@@ -201,17 +192,7 @@ impl Problem<'_> {
                 continue;
             }
             let (lower, upper) = self.held.bounds(level_index, level);
-            dense::multiply(
-                level.inequality_matrix.as_slice(),
-                rows,
-                x.as_slice(),
-                n,
-                values,
-                rows,
-                rows,
-                n,
-                1,
-            );
+            self.held.sparse[level_index].multiply(x.as_slice(), values);
             let flags = &mut flags[level_index];
             for row in 0..rows {
                 let value = values[row];

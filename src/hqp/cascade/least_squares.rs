@@ -292,6 +292,34 @@ impl LeastSquares {
         basis.add_combination(candidate.as_mut_slice(), &self.coordinates[..freedom]);
     }
 
+    /// The minimum-norm point of `x₀ + Z Q₂ z` into `candidate`, where Z
+    /// is the basis the last [`solve`](Self::solve) saw and Q₂ the
+    /// null-space block of its reflectors, without forming Z Q₂: with
+    /// u = Zᵀx₀, the coordinates are t = −(Qᵀu)[rank..] and the point is
+    /// x₀ + Z Q [0; t]. Used after the last level, which needed no QP.
+    pub(crate) fn minimum_norm_after_last(&mut self, subspace: &Subspace, candidate: &mut DVector<f64>) {
+        let (n, rank, freedom) = (self.n, self.rank, self.freedom);
+        let basis = subspace.basis.all();
+        let work = &mut self.scratch[..freedom];
+        basis.transpose_times(subspace.point.as_slice(), work);
+        for step in 0..rank {
+            let end = self.ends[step];
+            let tail = &self.factor[step * n + step + 1..step * n + end];
+            dense::apply_reflector(tail, self.tau[step], &mut work[step..end]);
+        }
+        work[..rank].fill(0.0);
+        for value in &mut work[rank..] {
+            *value = -*value;
+        }
+        for step in (0..rank).rev() {
+            let end = self.ends[step];
+            let tail = &self.factor[step * n + step + 1..step * n + end];
+            dense::apply_reflector(tail, self.tau[step], &mut work[step..end]);
+        }
+        candidate.copy_from(&subspace.point);
+        basis.add_combination(candidate.as_mut_slice(), work);
+    }
+
     /// The level's least-squares objective (the level has `rows` equality
     /// rows of rank `rank`) in the current coordinates as `½‖M z − t‖²`
     /// with M = [T 0], T the `rank × rank` triangular factor of the last

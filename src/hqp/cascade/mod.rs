@@ -127,6 +127,9 @@ pub(crate) struct Cascade {
     trial: DVector<f64>,
     /// Row values, length max(n, all row counts).
     values: Vec<f64>,
+    /// The last level needed no QP and its basis update was left for the
+    /// final level, which may not need it (its rank; 0 when none is left).
+    deferred_rank: usize,
 }
 
 impl Cascade {
@@ -139,7 +142,7 @@ impl Cascade {
         Self {
             state: CascadeState {
                 subspace: Subspace::new(n),
-                held: HeldRows::new(shapes),
+                held: HeldRows::new(n, shapes),
                 least_squares: LeastSquares::new(n, max_equality_rows),
                 candidate: DVector::zeros(n),
             },
@@ -155,6 +158,7 @@ impl Cascade {
             memory: WarmStart::new(n, shapes),
             trial: DVector::zeros(n),
             values: vec![0.0; values_length],
+            deferred_rank: 0,
         }
     }
 
@@ -165,6 +169,7 @@ impl Cascade {
 
     /// Starts a solve: x₀ = 0, Z = I, nothing held.
     pub(crate) fn reset(&mut self, levels: &[Level]) {
+        self.deferred_rank = 0;
         self.state.subspace.reset();
         self.state.held.reset(levels);
     }
@@ -236,8 +241,13 @@ impl Cascade {
         if accepted {
             state.subspace.point.copy_from(&state.candidate);
             if rank > 0 {
+                let last = index + 1 == levels.len();
                 if needs_qp {
                     state.subspace.keep_null_space(rank);
+                } else if last {
+                    // Only the final level would use the shrunk basis, and
+                    // it can do without (see `solve_regularization`).
+                    self.deferred_rank = rank;
                 } else {
                     state.least_squares.shrink_basis(&mut state.subspace);
                 }
@@ -315,10 +325,35 @@ impl Cascade {
         let mut report = LevelReport::not_solved();
         report.status = LevelStatus::Optimal;
         let state = &mut self.state;
-        if state.subspace.freedom == 0 {
+        if state.subspace.freedom == self.deferred_rank {
             report.solve_time = start.elapsed();
             return report;
         }
+        if self.deferred_rank > 0 {
+            // The minimum-norm point through the last level's reflectors;
+            // the basis is shrunk only if a QP needs it.
+            state
+                .least_squares
+                .minimum_norm_after_last(&state.subspace, &mut state.candidate);
+            self.clarabel.clear_working(levels.len());
+            let problem = self.state.problem(levels, self.state.held.count(), settings);
+            let violated = problem.flag_violations(
+                OwnRows::Skip,
+                problem.candidate,
+                self.clarabel.working_mut(),
+                &mut self.values,
+            );
+            let state = &mut self.state;
+            if violated.total == 0 {
+                state.subspace.point.copy_from(&state.candidate);
+                report.method = LevelMethod::LeastSquares;
+                report.solve_time = start.elapsed();
+                return report;
+            }
+            state.least_squares.shrink_basis(&mut state.subspace);
+            self.deferred_rank = 0;
+        }
+        let state = &mut self.state;
         state
             .least_squares
             .minimum_norm(&state.subspace, &mut state.candidate);
