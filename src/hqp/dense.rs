@@ -300,7 +300,7 @@ pub(crate) fn null_space_of_reflectors(
 }
 
 /// Multiplies the `height × width` block `basis` (column-major, leading
-/// dimension `basis_stride`) from the right by `H₀ H₁ ⋯ H_{count−1}`, the
+/// dimension `basis_stride`) from the right by `H_first ⋯ H_{count−1}`, the
 /// reflectors stored by [`householder_qr`] in `factor` (leading dimension
 /// `factor_stride`, reflector k acting on columns k..width). `scratch` needs
 /// `height` entries.
@@ -313,11 +313,12 @@ pub(crate) fn apply_reflectors_right(
     factor: &[f64],
     factor_stride: usize,
     tau: &[f64],
+    first: usize,
     count: usize,
     scratch: &mut [f64],
 ) {
     let scratch = &mut scratch[..height];
-    for step in 0..count {
+    for step in first..count {
         let scale = tau[step];
         if scale == 0.0 {
             continue;

@@ -20,6 +20,9 @@ pub(super) struct WorkingSet {
     /// Signed working normals and their Householder QR (columns × k).
     pub(super) factor: Vec<f64>,
     pub(super) tau: Vec<f64>,
+    /// The first reflector recomputed since the face matrix was last
+    /// brought up to date (`usize::MAX`: none).
+    pub(super) changed_from: usize,
 }
 
 impl WorkingSet {
@@ -32,6 +35,7 @@ impl WorkingSet {
             soft: Vec::with_capacity(total_rows),
             factor: vec![0.0; n * total_rows.max(n)],
             tau: vec![0.0; wide],
+            changed_from: 0,
         }
     }
 
@@ -40,14 +44,26 @@ impl WorkingSet {
         self.hard.clear();
         self.factored = 0;
         self.soft.clear();
+        self.changed_from = 0;
     }
 }
 
 /// Scratch of a face solve (minimum-norm least squares on the working
 /// set's null space) and of the multipliers.
 pub(super) struct FaceWork {
-    /// `[M; soft normals]`, then times Q.
+    /// `[M; soft normals]` times the working set's reflectors, column-major
+    /// with leading dimension `stride`; kept from one face to the next
+    /// while the objective, the leading reflectors and the leading soft
+    /// rows stay the same, so that a row joining the working set costs one
+    /// reflector, not all of them.
     stacked: Vec<f64>,
+    stride: usize,
+    /// Rows of `stacked` that are up to date (0: none).
+    cached_rows: usize,
+    /// Reflectors applied to those rows.
+    applied: usize,
+    /// The soft rows (list indices) behind rows `m..cached_rows`.
+    cached_soft: Vec<usize>,
     residual: Vec<f64>,
     /// Transposed face matrix and its QR.
     t_factor: Vec<f64>,
@@ -66,11 +82,20 @@ pub(super) struct FaceWork {
 }
 
 impl FaceWork {
+    /// Forgets the face matrix (a new objective or a new solve).
+    pub(super) fn invalidate(&mut self) {
+        self.cached_rows = 0;
+    }
+
     /// Buffers for faces of at most `stacked_rows` least-squares rows
     /// (objective rows plus soft rows) over at most n coordinates.
     pub(super) fn new(n: usize, stacked_rows: usize, wide: usize) -> Self {
         Self {
             stacked: vec![0.0; stacked_rows * n],
+            stride: stacked_rows.max(1),
+            cached_rows: 0,
+            applied: 0,
+            cached_soft: Vec::with_capacity(stacked_rows),
             residual: vec![0.0; stacked_rows],
             t_factor: vec![0.0; n * stacked_rows],
             t_tau: vec![0.0; wide],
@@ -100,6 +125,7 @@ impl ActiveSet {
     pub(super) fn factor_working(&mut self, columns: usize) -> usize {
         let n = self.n;
         let mut position = self.working.factored.min(self.working.hard.len());
+        self.working.changed_from = self.working.changed_from.min(position);
         while position < self.working.hard.len() {
             let i = self.working.hard[position];
             let sign = if self.list.state[i] == RowState::Active(Bound::Upper) {
@@ -141,19 +167,12 @@ impl ActiveSet {
     /// by [`factor_working`](Self::factor_working) (`k` rows). Returns false
     /// on non-finite numbers.
     pub(super) fn face_step(&mut self, columns: usize, k: usize) -> bool {
-        let n = self.n;
         let m = self.objective.rows;
         let soft_rows = self.working.soft.len();
         let stacked_rows = m + soft_rows;
-        // [M; soft normals] and the residual at z.
+        self.update_face_matrix(columns, k);
+        // The residual at z.
         let mut reference: f64 = 0.0;
-        for column in 0..columns {
-            let target = &mut self.face.stacked[column * stacked_rows..(column + 1) * stacked_rows];
-            target[..m].copy_from_slice(&self.objective.matrix[column * m..(column + 1) * m]);
-            for (value, &i) in target[m..].iter_mut().zip(&self.working.soft) {
-                *value = self.list.normals[i * n + column];
-            }
-        }
         for row in 0..m {
             let mut norm = 0.0;
             let mut product = 0.0;
@@ -176,22 +195,79 @@ impl ActiveSet {
             reference = reference.max(self.list.normal_norms[i] * self.list.normal_norms[i]);
         }
         // p = Q₂ q, q = minimum-norm solution of (A Q₂) q ≈ residual.
-        dense::apply_reflectors_right(
-            &mut self.face.stacked,
-            stacked_rows,
-            stacked_rows,
-            columns,
-            &self.working.factor,
-            columns,
-            &self.working.tau,
-            k,
-            &mut self.face.scratch,
-        );
         let threshold = FACE_RANK * reference.sqrt();
         self.face_least_squares(stacked_rows, k, columns, threshold);
         self.face.step[..columns]
             .iter()
             .all(|value| value.is_finite())
+    }
+
+    /// `[M; soft normals] H₀ ⋯ H_{k−1}` into `stacked`: only the new
+    /// reflectors and the new soft rows when the kept matrix allows it.
+    fn update_face_matrix(&mut self, columns: usize, k: usize) {
+        let n = self.n;
+        let m = self.objective.rows;
+        let stride = self.face.stride;
+        let soft = &self.working.soft;
+        let cached_soft = self.face.cached_soft.len();
+        let reusable = self.face.cached_rows == m + cached_soft
+            && self.face.cached_rows > 0
+            && self.working.changed_from >= self.face.applied
+            && self.face.applied <= k
+            && cached_soft <= soft.len()
+            && soft[..cached_soft] == self.face.cached_soft[..];
+        let (first_new_row, first_reflector) = if reusable {
+            (m + cached_soft, self.face.applied)
+        } else {
+            (0, 0)
+        };
+        // The rows not kept: the objective's and the soft normals.
+        for column in 0..columns {
+            let target = &mut self.face.stacked[column * stride..column * stride + m + soft.len()];
+            for row in first_new_row..m + soft.len() {
+                target[row] = if row < m {
+                    self.objective.matrix[column * m + row]
+                } else {
+                    self.list.normals[soft[row - m] * n + column]
+                };
+            }
+        }
+        // Every reflector for the new rows, then the new reflectors for the
+        // kept ones.
+        let new_rows = m + soft.len() - first_new_row;
+        if new_rows > 0 {
+            dense::apply_reflectors_right(
+                &mut self.face.stacked[first_new_row..],
+                stride,
+                new_rows,
+                columns,
+                &self.working.factor,
+                columns,
+                &self.working.tau,
+                0,
+                k,
+                &mut self.face.scratch,
+            );
+        }
+        if first_new_row > 0 && first_reflector < k {
+            dense::apply_reflectors_right(
+                &mut self.face.stacked,
+                stride,
+                first_new_row,
+                columns,
+                &self.working.factor,
+                columns,
+                &self.working.tau,
+                first_reflector,
+                k,
+                &mut self.face.scratch,
+            );
+        }
+        self.face.cached_rows = m + soft.len();
+        self.face.applied = k;
+        self.face.cached_soft.clear();
+        self.face.cached_soft.extend_from_slice(soft);
+        self.working.changed_from = usize::MAX;
     }
 
     /// Minimum-norm solution q of `B₂ q ≈ residual`, B₂ = columns k.. of
@@ -203,10 +279,11 @@ impl ActiveSet {
             return;
         }
         // T = B₂ᵀ (width × rows), leading dimension width.
+        let stride = self.face.stride;
         for row in 0..rows {
             for column in 0..width {
                 self.face.t_factor[column + row * width] =
-                    self.face.stacked[row + (k + column) * rows];
+                    self.face.stacked[row + (k + column) * stride];
             }
         }
         let rank = dense::householder_qr(

@@ -189,6 +189,7 @@ impl ActiveSet {
             return None;
         }
         self.objective.rows = rows;
+        self.face.invalidate();
         Some((
             &mut self.objective.matrix[..rows * columns],
             &mut self.objective.target[..rows],
@@ -227,6 +228,7 @@ impl ActiveSet {
         self.list.has_normal[..count].fill(false);
         self.list.state[..count].fill(RowState::Free);
         self.list.products(space, space.base, false);
+        self.face.invalidate();
     }
 
     /// `x = base + Z z`.
