@@ -10,6 +10,7 @@
 //! cargo bench --bench hqp_replay -- round        # one timed round per run (appended)
 //! cargo bench --bench hqp_replay -- clarabel     # every 10th tick against the Clarabel path
 //! cargo bench --bench hqp_replay -- report       # medians over the rounds so far
+//! cargo bench --bench hqp_replay -- levels cp-step 0.7 0.95  # per level, in a window
 //! ```
 //!
 //! `scripts/compare-daqp.sh` builds DAQP from its PyPI source and a small C
@@ -333,6 +334,40 @@ fn clarabel() {
     }
 }
 
+/// Per level over the ticks of `name` between `from` and `to` s: median
+/// solve time, how many ticks needed a QP and their median active-set
+/// iterations.
+fn levels(name: &str, from: f64, to: f64) {
+    let recording = load(name);
+    let mut hqp = HierarchicalQp::new(recording.n, recording.ticks[0].clone(), Default::default()).expect("solver");
+    let count = recording.shapes.len() + 1;
+    let mut times = vec![Vec::new(); count];
+    let mut iterations = vec![Vec::new(); count];
+    for (levels, &time) in recording.ticks.iter().zip(&recording.times) {
+        // Solved from 50 ms before the window on, for the warm starts.
+        if time < from - 0.05 || time > to {
+            continue;
+        }
+        for (k, level) in levels.iter().enumerate() {
+            *hqp.level_mut(k) = level.clone();
+        }
+        hqp.solve();
+        if time < from || time > to {
+            continue;
+        }
+        for (k, report) in hqp.reports().iter().chain(std::iter::once(hqp.regularization_report())).enumerate() {
+            times[k].push(report.solve_time.as_secs_f64() * 1e6);
+            if report.method == stepstack::hqp::LevelMethod::QuadraticProgram {
+                iterations[k].push(report.active_set_iterations as f64);
+            }
+        }
+    }
+    for k in 0..count {
+        let qp_iterations = if iterations[k].is_empty() { 0.0 } else { percentile(&iterations[k], 0.5) };
+        println!("  level {k}: median {:6.1} µs, p90 {:6.1}; QP on {:4} of {} ticks, median {qp_iterations} iterations", percentile(&times[k], 0.5), percentile(&times[k], 0.9), iterations[k].len(), times[k].len());
+    }
+}
+
 fn main() {
     let words: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
     match words.first().map(String::as_str) {
@@ -340,6 +375,12 @@ fn main() {
         Some("round") => round(),
         Some("report") => report(),
         Some("clarabel") => clarabel(),
+        Some("levels") => {
+            let name = words.get(1).map_or("cp-step", String::as_str);
+            let from = words.get(2).and_then(|w| w.parse().ok()).unwrap_or(0.0);
+            let to = words.get(3).and_then(|w| w.parse().ok()).unwrap_or(f64::INFINITY);
+            levels(name, from, to)
+        }
         _ => {
             if !directory().join("cp-step.levels").exists() {
                 record();

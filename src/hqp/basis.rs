@@ -13,44 +13,131 @@
 //!   reach;
 //! * dropping the leading `rank` columns after a level only moves `offset`.
 
+use std::cell::RefCell;
+
 use super::dense;
 
-/// A block of columns `first..first + columns` of the current basis.
+/// Householder reflectors `H₀ ⋯ H_{count−1}` not applied to the stored
+/// basis: the basis then stands for `Z Q` (see [`BasisBlock`]).
+#[derive(Clone, Copy)]
+pub(crate) struct Rotation<'a> {
+    /// The reflector tails, stored as [`dense::pivoted_qr`] leaves them
+    /// (leading dimension `stride`).
+    pub(crate) factor: &'a [f64],
+    pub(crate) stride: usize,
+    pub(crate) tau: &'a [f64],
+    /// Reflector k acts on coordinates `k..ends[k]`.
+    pub(crate) ends: &'a [usize],
+    pub(crate) count: usize,
+}
+
+impl Rotation<'_> {
+    /// `v ← Qᵀ v = H_{count−1} ⋯ H₀ v`.
+    fn apply_transpose(&self, v: &mut [f64]) {
+        for step in 0..self.count {
+            let end = self.ends[step];
+            let tail = &self.factor[step * self.stride + step + 1..step * self.stride + end];
+            dense::apply_reflector(tail, self.tau[step], &mut v[step..end]);
+        }
+    }
+
+    /// `v ← Q v = H₀ ⋯ H_{count−1} v`.
+    fn apply(&self, v: &mut [f64]) {
+        for step in (0..self.count).rev() {
+            let end = self.ends[step];
+            let tail = &self.factor[step * self.stride + step + 1..step * self.stride + end];
+            dense::apply_reflector(tail, self.tau[step], &mut v[step..end]);
+        }
+    }
+}
+
+/// A block of columns `first..first + columns` of the current basis, or of
+/// the current basis times a pending [`Rotation`] (which a QP of a level
+/// works in: rotating the stored rows costs n times what rotating the few
+/// vectors a QP takes does).
 #[derive(Clone, Copy)]
 pub(crate) struct BasisBlock<'a> {
     /// n × n row-major.
     data: &'a [f64],
     n: usize,
-    /// Position of the block's first column within a row.
+    /// Position of the block's first column within a row (without a
+    /// rotation), or of the basis window (with one).
     start: usize,
     pub(crate) columns: usize,
+    rotation: Option<(Rotation<'a>, RotatedFrame<'a>)>,
+}
+
+/// Where a block sits in the rotated frame, and the scratch vector of the
+/// frame's width.
+#[derive(Clone, Copy)]
+struct RotatedFrame<'a> {
+    first: usize,
+    freedom: usize,
+    scratch: &'a RefCell<Vec<f64>>,
 }
 
 impl<'a> BasisBlock<'a> {
-    /// Row `i` of the block (length `columns`).
+    /// Row `i` of the block (length `columns`), without a rotation; of the
+    /// whole window with one.
     #[inline]
-    pub(crate) fn row(&self, i: usize) -> &'a [f64] {
+    fn row(&self, i: usize) -> &'a [f64] {
+        let width = match self.rotation {
+            Some((_, frame)) => frame.freedom,
+            None => self.columns,
+        };
         let begin = i * self.n + self.start;
-        &self.data[begin..begin + self.columns]
+        &self.data[begin..begin + width]
     }
 
     /// `x += Z z` (x of length n, z of length `columns`).
     pub(crate) fn add_combination(&self, x: &mut [f64], z: &[f64]) {
         let z = &z[..self.columns];
-        for (i, value) in x.iter_mut().enumerate().take(self.n) {
-            *value += dense::dot(self.row(i), z);
+        match self.rotation {
+            None => {
+                for (i, value) in x.iter_mut().enumerate().take(self.n) {
+                    *value += dense::dot(self.row(i), z);
+                }
+            }
+            Some((rotation, frame)) => {
+                let mut scratch = frame.scratch.borrow_mut();
+                let w = &mut scratch[..frame.freedom];
+                w.fill(0.0);
+                w[frame.first..frame.first + self.columns].copy_from_slice(z);
+                rotation.apply(w);
+                for (i, value) in x.iter_mut().enumerate().take(self.n) {
+                    *value += dense::dot(self.row(i), w);
+                }
+            }
+        }
+    }
+
+    /// `out = Zᵀ v` from the products of v's nonzeros with the rows of Z.
+    fn transpose_of<I: Iterator<Item = (usize, f64)>>(&self, entries: I, out: &mut [f64]) {
+        match self.rotation {
+            None => {
+                let out = &mut out[..self.columns];
+                out.fill(0.0);
+                for (i, value) in entries {
+                    dense::axpy(value, self.row(i), out);
+                }
+            }
+            Some((rotation, frame)) => {
+                let mut scratch = frame.scratch.borrow_mut();
+                let t = &mut scratch[..frame.freedom];
+                t.fill(0.0);
+                for (i, value) in entries {
+                    dense::axpy(value, self.row(i), t);
+                }
+                rotation.apply_transpose(t);
+                out[..self.columns].copy_from_slice(&t[frame.first..frame.first + self.columns]);
+            }
         }
     }
 
     /// `out = Zᵀ v` (v of length n, out of length `columns`).
     pub(crate) fn transpose_times(&self, v: &[f64], out: &mut [f64]) {
-        let out = &mut out[..self.columns];
-        out.fill(0.0);
-        for (i, &value) in v.iter().enumerate().take(self.n) {
-            if value != 0.0 {
-                dense::axpy(value, self.row(i), out);
-            }
-        }
+        let entries = v.iter().take(self.n).copied().enumerate().filter(|&(_, value)| value != 0.0);
+        self.transpose_of(entries, out);
     }
 
     /// `out = Zᵀ cᵀ` for row `row` of the column-major `rows × n` matrix
@@ -62,24 +149,14 @@ impl<'a> BasisBlock<'a> {
         row: usize,
         out: &mut [f64],
     ) {
-        let out = &mut out[..self.columns];
-        out.fill(0.0);
-        for k in 0..self.n {
-            let value = matrix[row + k * rows];
-            if value != 0.0 {
-                dense::axpy(value, self.row(k), out);
-            }
-        }
+        let entries = (0..self.n).map(|k| (k, matrix[row + k * rows])).filter(|&(_, value)| value != 0.0);
+        self.transpose_of(entries, out);
     }
 
     /// `out = Zᵀ c` for a row c given by its nonzeros (`columns`,
     /// `values`): one axpy per nonzero.
     pub(crate) fn transpose_times_sparse(&self, columns: &[usize], values: &[f64], out: &mut [f64]) {
-        let out = &mut out[..self.columns];
-        out.fill(0.0);
-        for (&column, &value) in columns.iter().zip(values) {
-            dense::axpy(value, self.row(column), out);
-        }
+        self.transpose_of(columns.iter().copied().zip(values.iter().copied()), out);
     }
 
     /// `(A Z)[r, :]` for the listed rows r of the column-major `rows × n`
@@ -93,6 +170,7 @@ impl<'a> BasisBlock<'a> {
         out: &mut [f64],
         out_stride: usize,
     ) {
+        debug_assert!(self.rotation.is_none());
         for j in 0..listed.len() {
             out[j * out_stride..j * out_stride + self.columns].fill(0.0);
         }
@@ -121,6 +199,8 @@ pub(crate) struct Basis {
     offset: usize,
     /// Scratch of one row.
     row: Vec<f64>,
+    /// Scratch of a block with a pending rotation.
+    frame_scratch: RefCell<Vec<f64>>,
 }
 
 impl Basis {
@@ -131,6 +211,7 @@ impl Basis {
             data: vec![0.0; n * n],
             offset: 0,
             row: vec![0.0; n],
+            frame_scratch: RefCell::new(vec![0.0; n]),
         };
         basis.reset();
         basis
@@ -159,6 +240,27 @@ impl Basis {
             n: self.n,
             start: self.offset + first,
             columns,
+            rotation: None,
+        }
+    }
+
+    /// Columns `first..first + columns` of Z Q, Q the product of the
+    /// pending reflectors `rotation`, without rotating the stored rows.
+    pub(crate) fn rotated_block<'a>(&'a self, rotation: Rotation<'a>, first: usize, columns: usize) -> BasisBlock<'a> {
+        debug_assert!(first + columns <= self.freedom());
+        BasisBlock {
+            data: &self.data,
+            n: self.n,
+            start: self.offset,
+            columns,
+            rotation: Some((
+                rotation,
+                RotatedFrame {
+                    first,
+                    freedom: self.freedom(),
+                    scratch: &self.frame_scratch,
+                },
+            )),
         }
     }
 

@@ -78,7 +78,7 @@ impl ActiveSetQps {
         let limits = self.limits(columns, problem);
         let space = Space {
             sparse: problem.held.sparse(),
-            basis: problem.subspace.basis.block(first, columns),
+            basis: problem.basis(first, columns),
             columns,
             base: problem.candidate.as_slice(),
             reference: None,
@@ -134,7 +134,7 @@ impl ActiveSetQps {
         let limits = self.limits(columns, problem);
         let space = Space {
             sparse: problem.held.sparse(),
-            basis: problem.subspace.basis.block(0, columns),
+            basis: problem.basis(0, columns),
             columns,
             base: problem.subspace.point.as_slice(),
             reference: memory.point(problem.index),

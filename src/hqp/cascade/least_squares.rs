@@ -6,6 +6,7 @@
 use nalgebra::DVector;
 
 use super::subspace::Subspace;
+use crate::hqp::basis::Rotation;
 use crate::hqp::{dense, HqpSettings, Level};
 
 /// The factorisation of one level's projected equality rows and its
@@ -123,21 +124,20 @@ impl LeastSquares {
         rank
     }
 
-    /// Rotates Z by the last solve's reflectors: its leading `rank` columns
-    /// then span the row space of `A Z` and the rest its null space (what
-    /// the level's QPs work in).
-    pub(crate) fn rotate_basis(&self, subspace: &mut Subspace) {
-        if self.rank == 0 {
-            return;
+    /// The last solve's reflectors, for a QP that works in the rotated
+    /// basis (its leading `rank` columns span the row space of `A Z`, the
+    /// rest its null space) without rotating the stored one.
+    pub(crate) fn rotation(&self) -> Rotation<'_> {
+        Rotation {
+            factor: &self.factor,
+            stride: self.n,
+            tau: &self.tau,
+            ends: &self.ends,
+            count: self.rank,
         }
-        subspace
-            .basis
-            .rotate(&self.factor, self.n, &self.tau, &self.ends, self.rank);
-        subspace.basis_is_identity = false;
     }
 
-    /// Z replaced by the null space of `A Z` after a level that needed no
-    /// QP: the rotation and the drop of the leading `rank` columns, or the
+    /// Z replaced by the null space of `A Z` after a level: the rotation and the drop of the leading `rank` columns, or the
     /// product with the null-space block Q₂ when that costs fewer
     /// operations (a level of high rank).
     pub(crate) fn shrink_basis(&mut self, subspace: &mut Subspace) {

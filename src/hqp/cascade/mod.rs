@@ -18,6 +18,7 @@ pub(crate) use self::held::{is_active, row_tolerance, HeldRows};
 use self::least_squares::LeastSquares;
 use self::subspace::Subspace;
 use super::active_set::Status;
+use super::basis::BasisBlock;
 use super::clarabel_path::ClarabelPath;
 use super::validate::LevelShape;
 use super::warm_start::WarmStart;
@@ -92,6 +93,20 @@ struct CascadeState {
     /// The level's optimum candidate: its least-squares point, then its QP
     /// answer; length n.
     candidate: DVector<f64>,
+}
+
+impl Problem<'_> {
+    /// Columns `first..first + columns` of the basis the level's QPs work
+    /// in: Z, or Z times the level's reflectors while its QPs run.
+    pub(crate) fn basis(&self, first: usize, columns: usize) -> BasisBlock<'_> {
+        if self.subspace.rotation_pending {
+            self.subspace
+                .basis
+                .rotated_block(self.least_squares.rotation(), first, columns)
+        } else {
+            self.subspace.basis.block(first, columns)
+        }
+    }
 }
 
 impl CascadeState {
@@ -223,10 +238,7 @@ impl Cascade {
         if needs_qp {
             // The QPs work in the rotated basis: its leading `rank` columns
             // carry the level's objective.
-            if rank > 0 {
-                let state = &mut self.state;
-                state.least_squares.rotate_basis(&mut state.subspace);
-            }
+            self.state.subspace.rotation_pending = rank > 0;
             method = LevelMethod::QuadraticProgram;
             let solved;
             (status, solved) = self.solve_level_qps(levels, index, rank, own, settings, &mut stats);
@@ -238,13 +250,12 @@ impl Cascade {
         }
 
         let state = &mut self.state;
+        state.subspace.rotation_pending = false;
         if accepted {
             state.subspace.point.copy_from(&state.candidate);
             if rank > 0 {
                 let last = index + 1 == levels.len();
-                if needs_qp {
-                    state.subspace.keep_null_space(rank);
-                } else if last {
+                if last {
                     // Only the final level would use the shrunk basis, and
                     // it can do without (see `solve_regularization`).
                     self.deferred_rank = rank;

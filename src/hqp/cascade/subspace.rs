@@ -14,6 +14,9 @@ pub(crate) struct Subspace {
     pub(crate) freedom: usize,
     /// Z is still the identity (lets the first level skip `A Z`).
     pub(crate) basis_is_identity: bool,
+    /// The QPs of the current level work in Z times the level's
+    /// reflectors (see [`Problem::basis`](super::Problem::basis)).
+    pub(crate) rotation_pending: bool,
 }
 
 impl Subspace {
@@ -25,6 +28,7 @@ impl Subspace {
             basis: Basis::new(n),
             freedom: n,
             basis_is_identity: true,
+            rotation_pending: false,
         }
     }
 
@@ -33,6 +37,7 @@ impl Subspace {
         self.point.fill(0.0);
         self.basis.reset();
         self.basis_is_identity = true;
+        self.rotation_pending = false;
         self.freedom = self.n;
     }
 

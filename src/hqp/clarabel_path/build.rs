@@ -61,7 +61,7 @@ impl ClarabelPath {
                 }
             }
             Objective::MinimumNorm => {
-                let basis = problem.subspace.basis.block(spec.first_column, columns);
+                let basis = problem.basis(spec.first_column, columns);
                 basis.transpose_times(self.base.as_slice(), &mut self.qp.linear);
                 for column in 0..columns {
                     *self.qp.hessian_entry(column, column) = 1.0;
@@ -119,7 +119,7 @@ impl ClarabelPath {
             let own_level = level_index >= held.count();
             let matrix = level.inequality_matrix.as_slice();
             let stride = self.max_inequality_rows;
-            let basis = problem.subspace.basis.block(spec.first_column, columns);
+            let basis = problem.basis(spec.first_column, columns);
             for row in 0..rows {
                 if !self.working[level_index][row] {
                     continue;

@@ -304,9 +304,7 @@ impl ClarabelPath {
             }
             trial.copy_from(&self.base);
             problem
-                .subspace
-                .basis
-                .block(spec.first_column, spec.columns)
+                .basis(spec.first_column, spec.columns)
                 .add_combination(trial.as_mut_slice(), &self.qp.solution[..spec.columns]);
             if !trial.iter().all(|value| value.is_finite()) {
                 return (LevelStatus::NumericalError, iterations);
