@@ -96,7 +96,12 @@ impl Split {
         println!("  whole tick       {}", micros(median(self.total.clone())));
         let mut sorted = self.total;
         sorted.sort();
-        println!("  tick p90 / max   {} / {}", micros(sorted[sorted.len() * 9 / 10]), micros(sorted[sorted.len() - 1]));
+        println!(
+            "  tick p90 / p99 / max {} / {} / {}",
+            micros(sorted[sorted.len() * 9 / 10]),
+            micros(sorted[sorted.len() * 99 / 100]),
+            micros(sorted[sorted.len() - 1])
+        );
     }
 }
 

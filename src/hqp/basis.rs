@@ -309,11 +309,19 @@ impl Basis {
     /// [`keep_null_space`](Self::keep_null_space)), from `q2`, the
     /// `freedom × (freedom − rank)` row-major block of Q = H₀ ⋯ H_{rank−1}
     /// (see [`dense::null_space_of_reflectors`]). Row i of the new basis is
-    /// row i of Z times Q₂, written in place.
-    pub(crate) fn multiply_null_space(&mut self, q2: &[f64], rank: usize) {
+    /// row i of Z times Q₂, written in place; `identity` says Z = I.
+    pub(crate) fn multiply_null_space(&mut self, q2: &[f64], rank: usize, identity: bool) {
         let (n, offset) = (self.n, self.offset);
         let freedom = n - offset;
         let kept = freedom - rank;
+        if identity {
+            // Z = I: row i of Z Q₂ is row i of Q₂.
+            for i in 0..n {
+                self.data[i * n + rank..(i + 1) * n].copy_from_slice(&q2[i * kept..(i + 1) * kept]);
+            }
+            self.offset += rank;
+            return;
+        }
         let scratch = &mut self.row[..kept];
         for i in 0..n {
             let row = &mut self.data[i * n + offset..(i + 1) * n];

@@ -52,7 +52,7 @@ impl Subspace {
     /// Z Q₂ (the null-space columns of the rotation, see
     /// [`Basis::multiply_null_space`]) in place of Z.
     pub(crate) fn multiply_null_space(&mut self, q2: &[f64], rank: usize) {
-        self.basis.multiply_null_space(q2, rank);
+        self.basis.multiply_null_space(q2, rank, self.basis_is_identity);
         self.freedom -= rank;
     }
 }
