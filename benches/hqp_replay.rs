@@ -313,24 +313,39 @@ fn report() {
 
 /// Every 10th tick of each run solved by a fresh cascade on the active-set
 /// path and by one on the Clarabel path: the levels' optimal slacks (the
-/// lexicographic objective, which both must reach) compared.
+/// lexicographic objective, which both must reach) compared level by level
+/// down to the first level where they differ by more than 1e-6 (relative
+/// to max(1, ‖w*‖)); below it the two paths solve different problems.
 fn clarabel() {
     for name in RUNS {
         let recording = load(name);
         let (_, _, ours) = replay(&recording, false, 10);
         let (_, _, theirs) = replay(&recording, true, 10);
-        let mut worst: f64 = 0.0;
-        let mut worst_at = (0, 0);
-        for (tick, (a, b)) in ours.iter().zip(&theirs).enumerate() {
+        let mut agree = 0;
+        let mut first_differences = vec![0usize; recording.shapes.len()];
+        let mut ours_better = 0;
+        let mut worst_agreeing: f64 = 0.0;
+        for (a, b) in ours.iter().zip(&theirs) {
+            let mut differed = false;
             for (level, (x, y)) in a.iter().zip(b).enumerate() {
                 let difference = (x - y).abs() / x.abs().max(1.0);
-                if difference > worst {
-                    worst = difference;
-                    worst_at = (tick * 10, level);
+                if difference > 1e-6 {
+                    if std::env::var("REPLAY_VERBOSE").is_ok() {
+                        println!("  level {level}: active set {x:.6e}, Clarabel {y:.6e}");
+                    }
+                    first_differences[level] += 1;
+                    ours_better += usize::from(x < y);
+                    differed = true;
+                    break;
                 }
+                worst_agreeing = worst_agreeing.max(difference);
             }
+            agree += usize::from(!differed);
         }
-        println!("{name}: {} ticks, largest difference of a level's optimal slack ‖w*‖ between the active-set and Clarabel paths: {worst:.1e} (relative to max(1, ‖w*‖); tick {}, level {})", ours.len(), worst_at.0, worst_at.1);
+        println!(
+            "{name}: {} ticks; every level's optimal slack agrees with Clarabel's to 1e-6 on {agree} (largest difference there {worst_agreeing:.1e}); first differing level per level index {first_differences:?}, the active set's slack the smaller there on {ours_better}",
+            ours.len()
+        );
     }
 }
 

@@ -15,11 +15,15 @@
 //! The cascade keeps `x = x₀ + Z z` with Z an orthonormal basis of the
 //! freedom left by the equalities solved so far (Z = I at the start):
 //!
-//! 1. The equality rows are projected (`A Z`, `b − A x₀`) and solved as a
-//!    rank-revealing least-squares problem (column-pivoted Householder QR of
-//!    `(A Z)ᵀ`, rank relative to `rank_tolerance` times the largest row norm
-//!    of A). The same factorisation rotates Z so that its leading `rank`
-//!    columns span the row space of `A Z` and the rest its null space.
+//! 1. The level's nonzero equality rows are projected (`A Z`, `b − A x₀`)
+//!    and solved as a rank-revealing least-squares problem (column-pivoted
+//!    Householder QR of `(A Z)ᵀ`, rank relative to `rank_tolerance` times
+//!    the largest row norm of A). Z is stored by rows, so `A Z` is a sum of
+//!    rows of Z, one per nonzero of A (a posture row costs a copy); the
+//!    pivoting takes columns in groups of increasing support, so that the
+//!    reflectors of rows that end early (the contact rows, over v̇ only)
+//!    leave the trailing coordinates (the forces) alone. The least-squares
+//!    point is `x₀ + Z Q [y; 0]`, Q the product of the reflectors.
 //! 2. If the least-squares point satisfies every held inequality and the
 //!    level's own inequalities, it is the level optimum: no QP is solved.
 //! 3. Otherwise a QP is solved: for an equality-only level, the
@@ -28,7 +32,10 @@
 //!    least-squares point inside the least-squares-optimal set that meets
 //!    all inequalities: if it exists the slack is zero), and only if that is
 //!    infeasible the elastic QP in (z, w). The final regularisation is a
-//!    minimum-norm QP under the held rows.
+//!    minimum-norm QP under the held rows. A level's QPs work in the
+//!    rotated basis Z Q (its leading `rank` columns carry the level's
+//!    objective) without rotating the stored one: they take Z Q through the
+//!    few vectors they need.
 //! 4. The QPs are solved by the dense active-set solvers of the
 //!    `active_set` module: the feasibility and minimum-norm QPs (`½‖z‖²`,
 //!    strictly convex) by the Goldfarb–Idnani dual method, which starts at
@@ -56,8 +63,18 @@
 //!    twice there (see `clarabel_path`) so the interior-point answer does
 //!    not drift across the polytope in those directions.
 //! 5. x₀ moves to the level optimum, Z shrinks to the null space of `A Z`
-//!    (the optimal `A x` of a convex least-squares problem is unique) and the
-//!    level's inequality rows join the held set with their optimal slack.
+//!    (the optimal `A x` of a convex least-squares problem is unique): the
+//!    rows of Z are rotated by the reflectors and the leading `rank` columns
+//!    dropped, or, when that costs less (a level of high rank, or Z = I),
+//!    Z is replaced by `Z Q₂` with Q₂ the null-space block of Q. After the
+//!    last level the update is left to the final level, which takes the
+//!    minimum-norm point through the reflectors and needs the shrunk basis
+//!    only for a QP. The level's inequality rows join the held set with
+//!    their optimal slack.
+//!
+//! Every inequality row's nonzeros are gathered once per solve, so the row
+//! values `C x` (taken at every level and active-set step) and the
+//! projected normals `Zᵀc` cost what the rows hold.
 //!
 //! # Tolerances
 //!
@@ -84,7 +101,8 @@
 //! x₀ + Z z, the held rows, the least-squares shortcut, and the QPs of a
 //! level handed to `active_set` (the dual and primal methods) or to
 //! `clarabel_path` (the interior-point reference and fallback).
-//! `warm_start` is the one memory both keep between solves; `dense` holds
+//! `warm_start` is the one memory both keep between solves; `basis` holds
+//! the row-major Z and its products, `sparse` the rows' nonzeros, `dense`
 //! the allocation-free kernels.
 
 #![deny(unsafe_code)]
