@@ -78,6 +78,8 @@ pub(super) struct FaceWork {
     pub(super) step: Vec<f64>,
     pub(super) gradient: Vec<f64>,
     pub(super) lambda: Vec<f64>,
+    /// The tolerance below which the last multipliers count as negative.
+    pub(super) multiplier_tolerance: f64,
     pub(super) scratch: Vec<f64>,
 }
 
@@ -107,6 +109,7 @@ impl FaceWork {
             step: vec![0.0; n],
             gradient: vec![0.0; n],
             lambda: vec![0.0; wide],
+            multiplier_tolerance: 0.0,
             scratch: vec![0.0; wide],
         }
     }

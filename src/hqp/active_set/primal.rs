@@ -66,6 +66,14 @@ impl ActiveSet {
                 on_optimum = false;
                 match self.worst_multiplier(columns, k) {
                     None => break,
+                    // The crash's face holds rows of the previous tick that
+                    // no longer bind: all of them leave at once (the step
+                    // from this feasible point toward the larger face's
+                    // optimum is still a feasible descent step).
+                    Some(position) if position < k => {
+                        self.release_negative(k);
+                        continue;
+                    }
                     Some(position) => {
                         self.release(position, k);
                         continue;
@@ -267,6 +275,7 @@ impl ActiveSet {
             scale = scale.max((value * self.list.normal_norms[i]).abs());
         }
         let tolerance = MULTIPLIER * scale;
+        self.face.multiplier_tolerance = tolerance;
         for (position, (value, &i)) in work[..k].iter().zip(&self.working.hard).enumerate() {
             let scaled = value * self.list.normal_norms[i];
             if scaled < worst_value {
@@ -278,6 +287,22 @@ impl ActiveSet {
             worst
         } else {
             None
+        }
+    }
+
+    /// Releases every hard working row whose multiplier, as the last
+    /// [`worst_multiplier`](Self::worst_multiplier) computed them for the
+    /// `k` factored rows, is negative beyond its tolerance.
+    fn release_negative(&mut self, k: usize) {
+        self.list.restore_ignored();
+        let tolerance = self.face.multiplier_tolerance;
+        for position in (0..k).rev() {
+            let i = self.working.hard[position];
+            if self.face.lambda[position] * self.list.normal_norms[i] < -tolerance {
+                self.working.hard.remove(position);
+                self.list.state[i] = RowState::Free;
+                self.working.factored = self.working.factored.min(position);
+            }
         }
     }
 
