@@ -7,7 +7,6 @@ use nalgebra::DVector;
 use super::held::{is_active, row_tolerance};
 use super::{OwnRows, Problem};
 use crate::hqp::active_set::{ActiveSet, Limits, Outcome, Role, Row, Space, Status};
-use crate::hqp::dense;
 use crate::hqp::warm_start::{QpSolverKind, WarmStart};
 
 /// Iteration limit of an active-set solve, per coordinate and row of the
@@ -78,9 +77,8 @@ impl ActiveSetQps {
         }
         let limits = self.limits(columns, problem);
         let space = Space {
-            levels: problem.levels,
-            basis: problem.subspace.basis.as_slice(),
-            first,
+            sparse: problem.held.sparse(),
+            basis: problem.basis(first, columns),
             columns,
             base: problem.candidate.as_slice(),
             reference: None,
@@ -121,9 +119,8 @@ impl ActiveSetQps {
         };
         match objective {
             PrimalObjective::Level { rank } => {
-                let equality_rows = problem.levels[problem.index].equality_rows();
                 problem.least_squares.write_objective(
-                    equality_rows,
+                    problem.least_squares.rows(),
                     rank,
                     matrix,
                     target,
@@ -136,9 +133,8 @@ impl ActiveSetQps {
         }
         let limits = self.limits(columns, problem);
         let space = Space {
-            levels: problem.levels,
-            basis: problem.subspace.basis.as_slice(),
-            first: 0,
+            sparse: problem.held.sparse(),
+            basis: problem.basis(0, columns),
             columns,
             base: problem.subspace.point.as_slice(),
             reference: memory.point(problem.index),
@@ -173,7 +169,6 @@ impl ActiveSetQps {
         solver: QpSolverKind,
     ) -> bool {
         let tolerance = problem.settings.feasibility_tolerance;
-        let n = problem.subspace.n;
         let held = problem.held;
         let hints = memory.hints(problem.index, solver);
         self.solver.clear();
@@ -185,17 +180,8 @@ impl ActiveSetQps {
             }
             let own_level = level_index >= held.count();
             if contain_point && !own_level {
-                dense::multiply(
-                    level.inequality_matrix.as_slice(),
-                    rows,
-                    problem.subspace.point.as_slice(),
-                    n,
-                    &mut self.scratch,
-                    rows,
-                    rows,
-                    n,
-                    1,
-                );
+                held.sparse()[level_index]
+                    .multiply(problem.subspace.point.as_slice(), &mut self.scratch);
             }
             let (lower_bounds, upper_bounds) = held.bounds(level_index, level);
             for row in 0..rows {

@@ -18,6 +18,7 @@ pub(crate) use self::held::{is_active, row_tolerance, HeldRows};
 use self::least_squares::LeastSquares;
 use self::subspace::Subspace;
 use super::active_set::Status;
+use super::basis::BasisBlock;
 use super::clarabel_path::ClarabelPath;
 use super::validate::LevelShape;
 use super::warm_start::WarmStart;
@@ -94,6 +95,20 @@ struct CascadeState {
     candidate: DVector<f64>,
 }
 
+impl Problem<'_> {
+    /// Columns `first..first + columns` of the basis the level's QPs work
+    /// in: Z, or Z times the level's reflectors while its QPs run.
+    pub(crate) fn basis(&self, first: usize, columns: usize) -> BasisBlock<'_> {
+        if self.subspace.rotation_pending {
+            self.subspace
+                .basis
+                .rotated_block(self.least_squares.rotation(), first, columns)
+        } else {
+            self.subspace.basis.block(first, columns)
+        }
+    }
+}
+
 impl CascadeState {
     fn problem<'a>(
         &'a self,
@@ -127,6 +142,9 @@ pub(crate) struct Cascade {
     trial: DVector<f64>,
     /// Row values, length max(n, all row counts).
     values: Vec<f64>,
+    /// The last level needed no QP and its basis update was left for the
+    /// final level, which may not need it (its rank; 0 when none is left).
+    deferred_rank: usize,
 }
 
 impl Cascade {
@@ -139,7 +157,7 @@ impl Cascade {
         Self {
             state: CascadeState {
                 subspace: Subspace::new(n),
-                held: HeldRows::new(shapes),
+                held: HeldRows::new(n, shapes),
                 least_squares: LeastSquares::new(n, max_equality_rows),
                 candidate: DVector::zeros(n),
             },
@@ -155,6 +173,7 @@ impl Cascade {
             memory: WarmStart::new(n, shapes),
             trial: DVector::zeros(n),
             values: vec![0.0; values_length],
+            deferred_rank: 0,
         }
     }
 
@@ -165,6 +184,7 @@ impl Cascade {
 
     /// Starts a solve: x₀ = 0, Z = I, nothing held.
     pub(crate) fn reset(&mut self, levels: &[Level]) {
+        self.deferred_rank = 0;
         self.state.subspace.reset();
         self.state.held.reset(levels);
     }
@@ -188,7 +208,7 @@ impl Cascade {
         if has_equalities && state.subspace.freedom > 0 {
             rank = state.least_squares.solve(
                 level,
-                &mut state.subspace,
+                &state.subspace,
                 settings,
                 &mut state.candidate,
             );
@@ -214,7 +234,11 @@ impl Cascade {
         let mut status = LevelStatus::Optimal;
         let mut accepted = true;
         let mut stats = QpStats::default();
-        if violated.total > 0 && self.state.subspace.freedom > 0 {
+        let needs_qp = violated.total > 0 && self.state.subspace.freedom > 0;
+        if needs_qp {
+            // The QPs work in the rotated basis: its leading `rank` columns
+            // carry the level's objective.
+            self.state.subspace.rotation_pending = rank > 0;
             method = LevelMethod::QuadraticProgram;
             let solved;
             (status, solved) = self.solve_level_qps(levels, index, rank, own, settings, &mut stats);
@@ -226,10 +250,18 @@ impl Cascade {
         }
 
         let state = &mut self.state;
+        state.subspace.rotation_pending = false;
         if accepted {
             state.subspace.point.copy_from(&state.candidate);
             if rank > 0 {
-                state.subspace.keep_null_space(rank);
+                let last = index + 1 == levels.len();
+                if last {
+                    // Only the final level would use the shrunk basis, and
+                    // it can do without (see `solve_regularization`).
+                    self.deferred_rank = rank;
+                } else {
+                    state.least_squares.shrink_basis(&mut state.subspace);
+                }
             }
         }
         let (slack_norm, met) = state.held.hold(
@@ -304,10 +336,35 @@ impl Cascade {
         let mut report = LevelReport::not_solved();
         report.status = LevelStatus::Optimal;
         let state = &mut self.state;
-        if state.subspace.freedom == 0 {
+        if state.subspace.freedom == self.deferred_rank {
             report.solve_time = start.elapsed();
             return report;
         }
+        if self.deferred_rank > 0 {
+            // The minimum-norm point through the last level's reflectors;
+            // the basis is shrunk only if a QP needs it.
+            state
+                .least_squares
+                .minimum_norm_after_last(&state.subspace, &mut state.candidate);
+            self.clarabel.clear_working(levels.len());
+            let problem = self.state.problem(levels, self.state.held.count(), settings);
+            let violated = problem.flag_violations(
+                OwnRows::Skip,
+                problem.candidate,
+                self.clarabel.working_mut(),
+                &mut self.values,
+            );
+            let state = &mut self.state;
+            if violated.total == 0 {
+                state.subspace.point.copy_from(&state.candidate);
+                report.method = LevelMethod::LeastSquares;
+                report.solve_time = start.elapsed();
+                return report;
+            }
+            state.least_squares.shrink_basis(&mut state.subspace);
+            self.deferred_rank = 0;
+        }
+        let state = &mut self.state;
         state
             .least_squares
             .minimum_norm(&state.subspace, &mut state.candidate);
