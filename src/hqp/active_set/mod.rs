@@ -48,8 +48,9 @@ use self::face::{FaceWork, WorkingSet};
 use self::primal::Objective;
 use self::row_state::RowState;
 use self::rows::RowList;
+use super::basis::BasisBlock;
+use super::sparse::SparseRows;
 use super::dense;
-use super::Level;
 
 /// A row counts as linearly dependent on the working set when its part
 /// orthogonal to the working normals is below this fraction of its norm.
@@ -57,10 +58,11 @@ const DEPENDENCE: f64 = 1e-10;
 
 /// The coordinates of a QP: `x = base + Z[:, first..first + columns] z`.
 pub(crate) struct Space<'a> {
-    pub(crate) levels: &'a [Level],
-    /// n × n, column-major.
-    pub(crate) basis: &'a [f64],
-    pub(crate) first: usize,
+    /// The nonzeros of every level's inequality rows.
+    pub(crate) sparse: &'a [SparseRows],
+    /// The basis columns of the QP's coordinates.
+    pub(crate) basis: BasisBlock<'a>,
+    /// Number of coordinates (the block's width).
     pub(crate) columns: usize,
     /// Length n.
     pub(crate) base: &'a [f64],
@@ -141,7 +143,7 @@ impl ActiveSet {
         let wide = n.max(stacked_rows).max(1);
         Self {
             n,
-            list: RowList::new(n, total_rows, max_level_rows, levels),
+            list: RowList::new(n, total_rows, levels),
             z: vec![0.0; n],
             x: vec![0.0; n],
             dx: vec![0.0; n],
@@ -187,6 +189,7 @@ impl ActiveSet {
             return None;
         }
         self.objective.rows = rows;
+        self.face.invalidate();
         Some((
             &mut self.objective.matrix[..rows * columns],
             &mut self.objective.target[..rows],
@@ -225,19 +228,16 @@ impl ActiveSet {
         self.list.has_normal[..count].fill(false);
         self.list.state[..count].fill(RowState::Free);
         self.list.products(space, space.base, false);
+        self.face.invalidate();
     }
 
     /// `x = base + Z z`.
     fn point_from_coordinates(&mut self, space: &Space) {
         let n = self.n;
         self.x[..n].copy_from_slice(space.base);
-        dense::add_columns(
-            &mut self.x[..n],
-            space.basis,
-            n,
-            space.first,
-            &self.z[..space.columns],
-        );
+        space
+            .basis
+            .add_combination(&mut self.x[..n], &self.z[..space.columns]);
     }
 
     /// Values of every row at `x = base + Z z`.
@@ -250,8 +250,7 @@ impl ActiveSet {
 /// Fills `dx = Z p` for the z-space direction `p` and the `slopes` of every
 /// listed row along it.
 fn slopes_along(list: &mut RowList, dx: &mut [f64], space: &Space, p: &[f64]) {
-    let n = dx.len();
     dx.fill(0.0);
-    dense::add_columns(dx, space.basis, n, space.first, p);
+    space.basis.add_combination(dx, p);
     list.products(space, dx, true);
 }
