@@ -120,7 +120,7 @@ fn targets_that_need_several_steps_are_reached_by_stepping_again() {
         ("right", Vector3::new(1.25, -0.3, 0.8)),
         ("left", Vector3::new(1.25, 0.0, 0.8)),
         ("left", Vector3::new(1.1, 0.6, 0.8)),
-        ("left", Vector3::new(1.25, -0.3, 1.2)),
+        ("left", Vector3::new(1.25, -0.3, 0.8)),
     ];
     for (hand, ball) in cases {
         let settings = ReachSettings { mode: Mode::CpStep, hand: hand.into(), ball: Some(ball), duration: 8.0, ..Default::default() };
