@@ -12,6 +12,7 @@ use crate::sim::SimError;
 pub use crate::stacks::{default_ball, Mode, StackTuning};
 use crate::stacks;
 use crate::stepping::StepEvent;
+use crate::app::push::{apply_force, Push};
 
 /// Settings of one reaching run.
 #[derive(Clone, Debug)]
@@ -28,11 +29,21 @@ pub struct ReachSettings {
     /// Base controller settings (hard level, solver, polygons, stepping
     /// timing); when they hold no task levels the mode's stack is used.
     pub controller: Option<ControllerSettings>,
+    /// Pushes on the trunk body during the reach (none by default).
+    pub pushes: Vec<Push>,
 }
 
 impl Default for ReachSettings {
     fn default() -> Self {
-        ReachSettings { mode: Mode::CpStep, hand: "right".into(), ball: None, duration: 5.0, tuning: StackTuning::default(), controller: None }
+        ReachSettings {
+            mode: Mode::CpStep,
+            hand: "right".into(),
+            ball: None,
+            duration: 5.0,
+            tuning: StackTuning::default(),
+            controller: None,
+            pushes: Vec::new(),
+        }
     }
 }
 
@@ -108,8 +119,13 @@ pub struct TickView<'a> {
     pub time: f64,
     pub simulation: &'a Simulation,
     pub controller: &'a Controller,
+    /// The hand's goal: the ball of a reach, the held point of a push run, m.
     pub ball: Vector3<f64>,
     pub hand_position: Vector3<f64>,
+    /// External force on the robot this tick (a push), world, N.
+    pub push_force: Vector3<f64>,
+    /// What else the video draws this tick (a push's arrow).
+    pub markers: &'a [crate::sim::render::Marker],
 }
 
 /// Runs the reaching experiment; `observe` sees every tick.
@@ -139,7 +155,10 @@ pub fn run_reach(
     let mut seen_events = 0;
     let cp_task_polygon = settings.mode.capture_point_polygon();
     let mut end = RunEnd::Completed;
-    for _ in 0..steps {
+    let trunk = robot.trunk;
+    for tick in 0..steps {
+        let push_force = settings.pushes.iter().filter(|p| p.acts_at(tick, dt)).map(Push::force).sum();
+        apply_force(&mut simulation, trunk, push_force);
         match simulation.tick(&mut controller) {
             Ok(None) => {}
             Ok(Some(fall)) => {
@@ -184,7 +203,7 @@ pub fn run_reach(
         if distance < 0.02 && timeline.hand_within_2cm.is_none() {
             timeline.hand_within_2cm = Some(time);
         }
-        observe(&TickView { time, simulation: &simulation, controller: &controller, ball, hand_position });
+        observe(&TickView { time, simulation: &simulation, controller: &controller, ball, hand_position, push_force, markers: &[] });
     }
     let balance = controller.balance();
     let hand_position = Vector3::from(simulation.data().site_position(hand_site));
@@ -206,7 +225,7 @@ pub fn run_reach(
 }
 
 /// Moves the target ball (the model's `target` mocap body), when the model has one.
-fn place_ball(simulation: &mut Simulation, ball: Vector3<f64>) {
+pub(crate) fn place_ball(simulation: &mut Simulation, ball: Vector3<f64>) {
     let model = Arc::clone(&simulation.robot().model);
     if let Ok(body) = model.body("target") {
         if let Some(index) = model.body_mocap_index(body) {
