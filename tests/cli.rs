@@ -147,3 +147,30 @@ fn push_and_reach_exit_with_1_when_the_robot_falls_and_0_when_it_stands() {
     let (code, stderr, _) = run("reach-fall", &["reach", "--mode", "none", "--duration", "2", "--no-plots"]);
     assert_eq!(code, Some(1), "without CoM or CP control the reach falls (the paper's Fig. 5); stderr:\n{stderr}");
 }
+
+#[test]
+fn a_soak_writes_one_line_per_seed_and_the_timeline_of_every_seed() {
+    // Two seeds of 4 s: pushes at 1 s and 3.5 s each, 5 to 10 N·s, which
+    // the robot stands without a step from its initial stance.
+    let out = unique_folder("soak-timeline");
+    let _ = std::fs::remove_dir_all(&out);
+    let output = Command::new(env!("CARGO_BIN_EXE_stepstack"))
+        .args(["soak", "--duration", "4", "--seeds", "2", "--seed", "7", "--min-impulse", "5", "--max-impulse", "10", "--jobs", "1", "--out"])
+        .arg(&out)
+        .output()
+        .expect("the binary runs");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(0), "{stderr}");
+    let summary = std::fs::read_to_string(out.join("soak_cp-step.csv")).expect("the summary is written");
+    assert_eq!(summary.lines().count(), 3, "a header and one line per seed:\n{summary}");
+    let timeline = std::fs::read_to_string(out.join("soak_cp-step_timeline.csv")).expect("the timeline is written");
+    for seed in ["7", "8"] {
+        let pushes: Vec<&str> = timeline.lines().filter(|l| l.starts_with(&format!("{seed},")) && l.contains(",push,")).collect();
+        assert_eq!(pushes.len(), 2, "seed {seed}: two pushes in 4 s:\n{timeline}");
+        for line in pushes {
+            let impulse: f64 = line.rsplit(',').next().unwrap().parse().expect("an impulse");
+            assert!((5.0..=10.0).contains(&impulse), "{line}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}

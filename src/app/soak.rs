@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use crate::app::batch::{run_batch, BatchError, BatchSettings};
-use crate::app::push::{run_push, Push, PushError, PushReport, PushSettings};
+use crate::app::push::{run_push, Push, PushError, PushEvent, PushReport, PushSettings};
 use crate::plant::{PlantVariant, Random, RunEnd};
 use crate::robot::Robot;
 use crate::stacks::{Mode, StackTuning};
@@ -165,18 +165,48 @@ pub fn csv_line(soak: &SoakReport) -> String {
     format!("{},{},{},{},{},{outcome},{time},{direction},{impulse}", soak.seed, r.pushes_started, r.pushes_survived, r.steps, r.fallback_ticks)
 }
 
-/// Writes `soak_<mode>.csv` in `folder`, one line per seed.
-pub fn write_csv(folder: &Path, mode: Mode, soaks: &[SoakReport]) -> Result<PathBuf, SoakError> {
-    let path = folder.join(format!("soak_{}.csv", mode.name()));
-    let write = || -> std::io::Result<()> {
-        std::fs::create_dir_all(folder)?;
-        let mut file = std::io::BufWriter::new(std::fs::File::create(&path)?);
-        writeln!(file, "{HEADER}")?;
-        for soak in soaks {
-            writeln!(file, "{}", csv_line(soak))?;
-        }
-        file.flush()
+/// Writes `soak_<mode>.csv` in `folder`, one line per seed, and
+/// `soak_<mode>_timeline.csv`, one line per event of every seed (pushes,
+/// the CP leaving the support, lift-offs, touchdowns, rests, the returns to
+/// the nominal stance, a fall); returns the two paths.
+pub fn write_csv(folder: &Path, mode: Mode, soaks: &[SoakReport]) -> Result<[PathBuf; 2], SoakError> {
+    let summary = folder.join(format!("soak_{}.csv", mode.name()));
+    let timeline = folder.join(format!("soak_{}_timeline.csv", mode.name()));
+    let write = |path: &Path, header: &str, lines: &mut dyn Iterator<Item = String>| -> Result<(), SoakError> {
+        let result = (|| -> std::io::Result<()> {
+            std::fs::create_dir_all(folder)?;
+            let mut file = std::io::BufWriter::new(std::fs::File::create(path)?);
+            writeln!(file, "{header}")?;
+            for line in lines {
+                writeln!(file, "{line}")?;
+            }
+            file.flush()
+        })();
+        result.map_err(|source| SoakError::Write { path: path.to_path_buf(), source })
     };
-    write().map_err(|source| SoakError::Write { path: path.clone(), source })?;
-    Ok(path)
+    write(&summary, HEADER, &mut soaks.iter().map(csv_line))?;
+    let events = soaks.iter().flat_map(|soak| soak.report.events.iter().map(move |event| timeline_line(soak, event)));
+    write(&timeline, TIMELINE_HEADER, &mut events.into_iter())?;
+    Ok([summary, timeline])
+}
+
+const TIMELINE_HEADER: &str = "seed,time_s,event,sole,push_direction_deg,push_impulse_N_s";
+
+/// One line of the timeline file: the event's name, the sole it concerns
+/// (0 or 1) and, for a push, its direction and impulse.
+fn timeline_line(soak: &SoakReport, event: &PushEvent) -> String {
+    let (name, sole, push) = match *event {
+        PushEvent::PushStarted { index, .. } => ("push", None, soak.pushes.get(index)),
+        PushEvent::CapturePointLeftSupport { .. } => ("cp_left_support", None, None),
+        PushEvent::LiftOff { sole, .. } => ("lift_off", Some(sole), None),
+        PushEvent::Touchdown { sole, .. } => ("touchdown", Some(sole), None),
+        PushEvent::LiftTimedOut { sole, .. } => ("lift_timed_out", Some(sole), None),
+        PushEvent::AtRest { .. } => ("at_rest", None, None),
+        PushEvent::RecenterStarted { sole, .. } => ("recenter_started", Some(sole), None),
+        PushEvent::Recentered { .. } => ("recentered", None, None),
+        PushEvent::Fell { .. } => ("fell", None, None),
+    };
+    let sole = sole.map(|s| s.to_string()).unwrap_or_default();
+    let (direction, impulse) = push.map(|p| (format!("{:.1}", p.direction_deg), format!("{:.2}", p.impulse))).unwrap_or_default();
+    format!("{},{:.3},{name},{sole},{direction},{impulse}", soak.seed, event.time())
 }

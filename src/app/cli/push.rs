@@ -211,8 +211,9 @@ pub fn soak(robot_file: &Path, args: SoakArgs) -> Outcome {
     println!("stepstack soak: {} on MuJoCo {}, mode {}, {} s, a push every {} s of {}-{} N·s", robot.description.name, crate::sim::mujoco_version(), settings.mode.name(), settings.duration, settings.every, settings.min_impulse, settings.max_impulse);
     println!("seed,pushes,pushes_survived,steps,fallback_ticks,outcome,fall_time_s,fatal_push_direction_deg,fatal_push_impulse_N_s");
     let soaks = run_soaks(&robot, &settings, &seeds, &batch, |soak| println!("{}", csv_line(soak)))?;
-    let path = write_csv(&args.out, settings.mode, &soaks)?;
+    let [summary, timeline] = write_csv(&args.out, settings.mode, &soaks)?;
     let fell = soaks.iter().filter(|s| !s.report.stood()).count();
-    println!("stood {} of {} seeds; slice {}, {} threads, wall time {:.1} s; file {}", soaks.len() - fell, soaks.len(), batch.shard, thread_count(&batch), wall.elapsed().as_secs_f64(), path.display());
+    println!("stood {} of {} seeds; slice {}, {} threads, wall time {:.1} s", soaks.len() - fell, soaks.len(), batch.shard, thread_count(&batch), wall.elapsed().as_secs_f64());
+    println!("files:\n  {}\n  {}", summary.display(), timeline.display());
     Ok(fell_code(fell > 0))
 }
