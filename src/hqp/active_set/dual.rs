@@ -129,15 +129,7 @@ impl ActiveSet {
                 Addition::Failed => return Outcome::failed(iterations),
             }
         }
-        self.point_from_coordinates(space);
-        if self.x.iter().all(|value| value.is_finite()) {
-            Outcome {
-                status: Status::Optimal,
-                iterations,
-            }
-        } else {
-            Outcome::failed(iterations)
-        }
+        self.finish_optimal(space, iterations)
     }
 
     /// Steps z towards meeting the violated row, dropping every active row

@@ -240,6 +240,20 @@ impl ActiveSet {
             .add_combination(&mut self.x[..n], &self.z[..space.columns]);
     }
 
+    /// The end of a method that reached its optimum: `x = base + Z z`, and
+    /// `Optimal` unless round-off left x non-finite.
+    fn finish_optimal(&mut self, space: &Space, iterations: u32) -> Outcome {
+        self.point_from_coordinates(space);
+        if self.x.iter().all(|value| value.is_finite()) {
+            Outcome {
+                status: Status::Optimal,
+                iterations,
+            }
+        } else {
+            Outcome::failed(iterations)
+        }
+    }
+
     /// Values of every row at `x = base + Z z`.
     fn refresh_values(&mut self, space: &Space) {
         self.point_from_coordinates(space);

@@ -6,7 +6,7 @@
 //! optimum.
 
 use super::row_state::{Bound, Role, RowHint, RowState};
-use super::{dense, slopes_along, ActiveSet, Limits, Outcome, Space, Status};
+use super::{dense, slopes_along, ActiveSet, Limits, Outcome, Space};
 
 /// A row's change along a direction is ignored below this fraction of
 /// ‖c‖·‖d‖ (it cannot block a step).
@@ -98,15 +98,7 @@ impl ActiveSet {
                 Some(position) => self.release(position, k),
             }
         }
-        self.point_from_coordinates(space);
-        if self.x.iter().all(|value| value.is_finite()) {
-            Outcome {
-                status: Status::Optimal,
-                iterations,
-            }
-        } else {
-            Outcome::failed(iterations)
-        }
+        self.finish_optimal(space, iterations)
     }
 
     /// Moves z along the face step as far as the free rows allow and
