@@ -88,6 +88,33 @@ fn com_jacobian_matches_a_finite_difference_of_the_com() {
     }
 }
 
+/// The CoM Jacobian comes from the free flyer's rows of M; MuJoCo's own
+/// subtree Jacobian (a Jacobian per body, mass-weighted) must agree to
+/// round-off: 1e-12 m per rad (or per m) of coordinate.
+#[test]
+fn com_jacobian_matches_mujocos_subtree_jacobian() {
+    let robot = common::hrp2();
+    let mut data = Data::new(&robot.model).unwrap();
+    let mut at = RobotData::new(&robot).unwrap();
+    let mut rng = common::Lcg(13);
+    let nv = robot.model.nv();
+    let mut subtree = vec![0.0; 3 * nv];
+    for _ in 0..5 {
+        let (qpos, qvel) = random_state(&robot, &mut rng);
+        at.update(&qpos, &qvel).unwrap();
+        data.qpos_mut().copy_from_slice(&qpos);
+        data.qvel_mut().copy_from_slice(&qvel);
+        data.forward().unwrap();
+        data.jacobian_subtree_com(robot.root, &mut subtree).unwrap();
+        for row in 0..3 {
+            for column in 0..nv {
+                let error = (subtree[row * nv + column] - at.com_jacobian[(row, column)]).abs();
+                assert!(error < 1e-12, "CoM Jacobian ({row}, {column}) differs from MuJoCo's by {error}");
+            }
+        }
+    }
+}
+
 #[test]
 fn mass_matrix_and_bias_match_mujoco_inverse_dynamics() {
     let robot = common::hrp2();

@@ -55,7 +55,6 @@ pub struct RobotData {
     translational: Vec<f64>,
     rotational: Vec<f64>,
     mass_rowmajor: Vec<f64>,
-    subtree_bodies: Vec<(BodyId, f64)>,
 }
 
 impl RobotData {
@@ -78,13 +77,6 @@ impl RobotData {
                 source,
             })
             .collect();
-        let subtree_bodies = (1..model.nbody())
-            .map(|b| {
-                let id = crate::sim::BodyId(b);
-                (id, model.body_mass(id))
-            })
-            .filter(|(id, mass)| model.body_root(*id) == robot.root && *mass > 0.0)
-            .collect();
         Ok(RobotData {
             robot: Arc::clone(robot),
             data: Data::new(model)?,
@@ -99,7 +91,6 @@ impl RobotData {
             translational: vec![0.0; 3 * nv],
             rotational: vec![0.0; 3 * nv],
             mass_rowmajor: vec![0.0; nv * nv],
-            subtree_bodies,
         })
     }
 
@@ -170,18 +161,34 @@ impl RobotData {
             frame.jdot_v = Vector6::new(accel[3], accel[4], accel[5], accel[0], accel[1], accel[2]);
         }
 
-        let root = self.robot.root;
-        self.com = Vector3::from(d.subtree_com_of(root));
-        d.jacobian_subtree_com(root, &mut self.translational)?;
-        copy_rows(&self.translational, nv, &mut self.com_jacobian, 0);
-        self.com_jacobian.mul_to(&self.velocity, &mut self.com_velocity);
-        let mut weighted = Vector3::zeros();
-        for &(body, mass) in &self.subtree_bodies {
-            let a = d.frame_acceleration(Frame::BodyCom(body));
-            weighted += mass * Vector3::new(a[3], a[4], a[5]);
-        }
-        self.com_jdot_v = weighted / self.robot.mass;
+        self.com = Vector3::from(d.subtree_com_of(self.robot.root));
+        self.update_com_motion();
         Ok(())
+    }
+}
+
+impl RobotData {
+    /// The CoM Jacobian and J̇_com v from the free flyer's translational rows
+    /// of M v̇ + c, which are the robot's total momentum rate: the root's
+    /// three translational coordinates move every body alike, in the world
+    /// frame, so `M[0..3, :] v = m ċ` and `M[0..3, :] v̇ + c[0..3] = m c̈ − m g`
+    /// (c with gravity, without passive forces). One row scan instead of a
+    /// Jacobian per body; cross-checked against MuJoCo's subtree Jacobian
+    /// and a finite difference in the tests.
+    fn update_com_motion(&mut self) {
+        let nv = self.velocity.len();
+        let mass = self.robot.mass;
+        for row in 0..3 {
+            for column in 0..nv {
+                self.com_jacobian[(row, column)] = self.mass_rowmajor[row * nv + column] / mass;
+            }
+        }
+        self.com_jacobian.mul_to(&self.velocity, &mut self.com_velocity);
+        let gravity = self.robot.model.gravity();
+        let bias = self.data.qfrc_bias();
+        for axis in 0..3 {
+            self.com_jdot_v[axis] = bias[axis] / mass + gravity[axis];
+        }
     }
 }
 

@@ -116,6 +116,21 @@ impl Robot {
         if root_dofs != (0, 6) {
             return Err(structure(format!("root body {} must own the free joint (dofs 0..6)", description.root_body)));
         }
+        // The CoM's motion is read off M's translational rows (see
+        // `RobotData`), which a rotor inertia on a free joint would distort.
+        let root_joint_is_free = (0..model.njnt())
+            .map(JointId)
+            .find(|&joint| model.joint_dof_address(joint) == 0)
+            .is_some_and(|joint| model.joint_is_free(joint));
+        if !root_joint_is_free {
+            return Err(structure(format!("root body {} must own a free joint", description.root_body)));
+        }
+        if (0..3).any(|dof| model.dof_armature(dof) != 0.0) {
+            return Err(structure(format!(
+                "the free joint of {} has armature on its translation; remove it (it has no physical meaning there)",
+                description.root_body
+            )));
+        }
 
         let mut joints = Vec::with_capacity(nu);
         let mut dof_seen = vec![false; nv];

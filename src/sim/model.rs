@@ -395,6 +395,9 @@ impl Model {
         [p[3 * id.0], p[3 * id.0 + 1], p[3 * id.0 + 2]]
     }
 
+    /// Armature (rotor inertia added to M's diagonal) of degree of freedom `dof`.
+    pub fn dof_armature(&self, dof: usize) -> f64 { self.slice(self.raw().dof_armature, self.nv())[dof] }
+
     /// First degree of freedom of a body's joints in qvel, and how many it has.
     pub fn body_dofs(&self, id: BodyId) -> (usize, usize) {
         let m = self.raw();
