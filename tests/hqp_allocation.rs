@@ -1,7 +1,8 @@
 //! The active-set path of the cascade allocates nothing per solve: every
 //! buffer is sized at construction. A counting global allocator (this test
-//! binary only) checks it on problems whose every level needs a QP (dual
-//! feasibility QP, primal least-squares QP, elastic QP, minimum-norm QP).
+//! binary only) checks it on problems whose levels need every kind of QP
+//! (dual feasibility QP, primal least-squares QP, elastic QP, minimum-norm
+//! QP) and freeze binding rows into the basis.
 
 use std::sync::atomic::Ordering;
 
@@ -51,31 +52,55 @@ fn problem(n: usize, seed: u64) -> Vec<Level> {
     vec![hard, conflict, task]
 }
 
+/// One solve with the allocation counter on; returns the allocations.
+fn counted_solve(hqp: &mut HierarchicalQp) -> usize {
+    ALLOCATIONS.store(0, Ordering::Relaxed);
+    COUNTING.with(|c| c.set(true));
+    hqp.solve();
+    COUNTING.with(|c| c.set(false));
+    ALLOCATIONS.load(Ordering::Relaxed)
+}
+
 #[test]
 fn active_set_solves_do_not_allocate() {
     let n = 20;
     let mut hqp = HierarchicalQp::new(n, problem(n, 3), HqpSettings::default()).expect("valid");
+    // The hard level alone: its feasibility QP's answer is the closest
+    // feasible point to the minimum-norm one, which the final level starts
+    // from, so the final level needs its own (minimum-norm) QP.
+    let mut hard_only =
+        HierarchicalQp::new(n, vec![problem(n, 3).swap_remove(0)], HqpSettings::default()).expect("valid");
     let mut minimum_norm_qps = 0;
+    let mut level_qps = [0; 3];
     for seed in 3..13 {
         let levels = problem(n, seed);
         for (index, level) in levels.iter().enumerate() {
             hqp.level_mut(index).clone_from(level);
         }
-        ALLOCATIONS.store(0, Ordering::Relaxed);
-        COUNTING.with(|c| c.set(true));
-        hqp.solve();
-        COUNTING.with(|c| c.set(false));
-        let allocations = ALLOCATIONS.load(Ordering::Relaxed);
+        let allocations = counted_solve(&mut hqp);
+        // The hard and conflict levels always need a QP; the task level
+        // does unless the conflict level's binding rows, frozen into the
+        // basis, leave it no violated row or no freedom.
         for (index, report) in hqp.reports().iter().enumerate() {
-            assert_eq!(report.method, LevelMethod::QuadraticProgram, "seed {seed}, level {index}");
-            assert_eq!(report.solver, QpSolver::ActiveSet, "seed {seed}, level {index}");
+            if index < 2 {
+                assert_eq!(report.method, LevelMethod::QuadraticProgram, "seed {seed}, level {index}");
+            }
+            if report.method == LevelMethod::QuadraticProgram {
+                assert_eq!(report.solver, QpSolver::ActiveSet, "seed {seed}, level {index}");
+                level_qps[index] += 1;
+            }
         }
         assert_eq!(allocations, 0, "seed {seed}: {allocations} allocations in one solve");
-        let regularization = hqp.regularization_report();
-        if regularization.method == LevelMethod::QuadraticProgram {
-            assert_eq!(regularization.solver, QpSolver::ActiveSet, "seed {seed}");
-            minimum_norm_qps += 1;
+        hard_only.level_mut(0).clone_from(&levels[0]);
+        let allocations = counted_solve(&mut hard_only);
+        assert_eq!(allocations, 0, "seed {seed}, hard level alone: {allocations} allocations");
+        for report in [hqp.regularization_report(), hard_only.regularization_report()] {
+            if report.method == LevelMethod::QuadraticProgram {
+                assert_eq!(report.solver, QpSolver::ActiveSet, "seed {seed}");
+                minimum_norm_qps += 1;
+            }
         }
     }
     assert!(minimum_norm_qps > 0, "no minimum-norm QP exercised");
+    assert!(level_qps[2] > 0, "no task-level QP exercised: {level_qps:?}");
 }

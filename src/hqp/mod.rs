@@ -71,6 +71,18 @@
 //!    minimum-norm point through the reflectors and needs the shrunk basis
 //!    only for a QP. The level's inequality rows join the held set with
 //!    their optimal slack.
+//! 6. After a least-squares or elastic QP solved by the primal method,
+//!    every held row whose multiplier is clearly positive (above 1e-6 of
+//!    the gradient's scale) becomes an equality of the basis: Z shrinks
+//!    again, to the null space of those rows' projected normals, and the
+//!    rows leave the held set. This changes no level's optimal set: the
+//!    level's objective is strictly convex in its residual, so its optimal
+//!    set is the feasible set with the residual fixed, and there any KKT
+//!    multiplier λᵢ > 0 keeps row i at its bound (λᵀ(C x' − C x*) = 0 with
+//!    every term of one sign). The levels below then neither list nor
+//!    check those rows and work in a smaller space. A feasibility or
+//!    minimum-norm QP (the dual method) freezes nothing: its objective is
+//!    not the level's.
 //!
 //! Every inequality row's nonzeros are gathered once per solve, so the row
 //! values `C x` (taken at every level and active-set step) and the

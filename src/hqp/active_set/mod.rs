@@ -196,6 +196,12 @@ impl ActiveSet {
         ))
     }
 
+    /// The projected normal `Zᵀc` of listed row `i` in the last QP's
+    /// coordinates (length `columns`), if the solve computed it.
+    pub(crate) fn normal(&self, i: usize, columns: usize) -> Option<&[f64]> {
+        self.list.has_normal[i].then(|| &self.list.normals[i * self.n..i * self.n + columns])
+    }
+
     /// x of the last successful solve (length n).
     pub(crate) fn solution(&self) -> &[f64] {
         &self.x[..self.n]

@@ -15,6 +15,10 @@ const DIRECTION: f64 = 1e-12;
 const MULTIPLIER: f64 = 1e-10;
 /// A primal step shorter than this (relative to 1 + ‖z‖) is zero.
 const STEP: f64 = 1e-14;
+/// A working row binds for certain when its multiplier exceeds this
+/// fraction of the gradient scale: far above round-off (`MULTIPLIER`), so
+/// that a row whose true multiplier is zero is never taken for one.
+const BINDING: f64 = 1e-6;
 
 /// `½‖M z − t‖²`, the primal method's objective.
 pub(super) struct Objective {
@@ -280,6 +284,35 @@ impl ActiveSet {
         } else {
             None
         }
+    }
+
+    /// The hard working rows (list indices) whose multipliers at the optimum
+    /// of the last [`solve_least_squares`](Self::solve_least_squares) (over
+    /// `columns` coordinates) are
+    /// clearly positive. Every optimum of that QP has them at their bound:
+    /// the objective is strictly convex in its residual, so its optimal set
+    /// is the feasible set with the residual fixed, and at any optimum the
+    /// KKT multipliers of the one found make each such row's move zero.
+    ///
+    /// The threshold is relative to the larger of the gradient scale at the
+    /// optimum and ‖M‖(‖t‖ + ‖M‖‖z‖), the scale of the gradient's terms: an
+    /// optimum with zero residual has a zero gradient, and its multipliers
+    /// are round-off.
+    pub(crate) fn binding_rows(&self, columns: usize) -> impl Iterator<Item = usize> + '_ {
+        let k = self.working.factored.min(self.working.hard.len());
+        let rows = self.objective.rows;
+        let matrix = &self.objective.matrix[..rows * columns];
+        let target = &self.objective.target[..rows];
+        let z = &self.z[..columns];
+        let matrix_norm = dense::dot(matrix, matrix).sqrt();
+        let terms = matrix_norm * (dense::dot(target, target).sqrt() + matrix_norm * dense::dot(z, z).sqrt());
+        let scale = (self.face.multiplier_tolerance / MULTIPLIER).max(terms);
+        let threshold = BINDING * scale;
+        self.working.hard[..k]
+            .iter()
+            .zip(&self.face.lambda[..k])
+            .filter(move |&(&i, &lambda)| threshold > 0.0 && lambda * self.list.normal_norms[i] > threshold)
+            .map(|(&i, _)| i)
     }
 
     /// Releases every hard working row whose multiplier, as the last

@@ -36,6 +36,31 @@ pub(crate) struct ActiveSetQps {
     /// Row values at x₀ and objective scratch, length of the largest row
     /// count.
     scratch: Vec<f64>,
+    /// The held rows that bind at the optimum of the last least-squares
+    /// QP of a level (see [`BindingRows`]).
+    binding: BindingRows,
+}
+
+/// Held rows that bind at a level's QP optimum, as (level, row), and
+/// their normals in the freedom the level leaves: the columns
+/// `rank..freedom` of its rotated basis, row-major with stride n.
+pub(crate) struct BindingRows {
+    pub(crate) rows: Vec<(usize, usize)>,
+    pub(crate) normals: Vec<f64>,
+    /// Length of each normal (the freedom the level leaves).
+    pub(crate) width: usize,
+    stride: usize,
+}
+
+impl BindingRows {
+    fn new(n: usize) -> Self {
+        Self { rows: Vec::with_capacity(n), normals: vec![0.0; n * n], width: 0, stride: n }
+    }
+
+    /// Normal `j` (length `width`).
+    pub(crate) fn normal(&self, j: usize) -> &[f64] {
+        &self.normals[j * self.stride..j * self.stride + self.width]
+    }
 }
 
 impl ActiveSetQps {
@@ -54,6 +79,38 @@ impl ActiveSetQps {
             // degree of freedom, up to n.
             solver: ActiveSet::new(n, n, total_rows, max_level_rows, levels),
             scratch: vec![0.0; max_level_rows.max(max_equality_rows)],
+            binding: BindingRows::new(n),
+        }
+    }
+
+    /// The held rows that bind at the optimum of the last level QP solved by
+    /// [`run_primal`](Self::run_primal) since [`forget_binding`](Self::forget_binding).
+    pub(crate) fn binding(&self) -> &BindingRows {
+        &self.binding
+    }
+
+    pub(crate) fn forget_binding(&mut self) {
+        self.binding.rows.clear();
+    }
+
+    /// Records the held rows that bind at the primal optimum just found,
+    /// with their normals past the level's `rank` objective columns.
+    fn record_binding(&mut self, held_levels: usize, rank: usize, columns: usize) {
+        let binding = &mut self.binding;
+        binding.rows.clear();
+        binding.width = columns - rank;
+        for i in self.solver.binding_rows(columns) {
+            let row = self.solver.rows()[i];
+            let Some(normal) = self.solver.normal(i, columns) else {
+                continue;
+            };
+            if row.level >= held_levels || row.role != Role::Hard {
+                continue;
+            }
+            let j = binding.rows.len();
+            binding.normals[j * binding.stride..j * binding.stride + binding.width]
+                .copy_from_slice(&normal[rank..]);
+            binding.rows.push((row.level, row.row));
         }
     }
 
@@ -152,6 +209,9 @@ impl ActiveSetQps {
         trial.copy_from_slice(self.solver.solution());
         memory.remember_working_set(problem.index, QpSolverKind::Primal, &self.solver);
         memory.remember_point(problem.index, trial);
+        if let PrimalObjective::Level { rank } = objective {
+            self.record_binding(problem.held.count(), rank, columns);
+        }
         outcome
     }
 

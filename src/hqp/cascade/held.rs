@@ -100,6 +100,14 @@ impl HeldRows {
         }
     }
 
+    /// Drops row `row` of the held level `level` from the held set: the
+    /// basis now keeps it at its value (see `LeastSquares::freeze`), and a
+    /// row no QP can move needs no bounds.
+    pub(crate) fn release(&mut self, level: usize, row: usize) {
+        self.lower[level][row] = f64::NEG_INFINITY;
+        self.upper[level][row] = f64::INFINITY;
+    }
+
     /// Records the slack of level `index` at x₀ (`point`) and adds its
     /// inequality rows to the held set. Returns (‖w*‖, whether the slack is
     /// zero within tolerance). `values` is scratch of at least the level's

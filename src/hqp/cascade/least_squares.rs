@@ -5,6 +5,7 @@
 
 use nalgebra::DVector;
 
+use super::active_set_qps::BindingRows;
 use super::subspace::Subspace;
 use crate::hqp::basis::Rotation;
 use crate::hqp::{dense, HqpSettings, Level};
@@ -50,17 +51,18 @@ impl LeastSquares {
     /// Buffers for x ∈ Rⁿ and levels of at most `max_equality_rows`
     /// equality rows.
     pub(crate) fn new(n: usize, max_equality_rows: usize) -> Self {
+        // The factor also takes up to n binding rows (see `freeze`).
         let wide = n.max(max_equality_rows);
         Self {
             n,
             max_equality_rows,
             listed: Vec::with_capacity(max_equality_rows),
             residual: vec![0.0; max_equality_rows],
-            factor: vec![0.0; n * max_equality_rows],
-            permutation: vec![0; max_equality_rows],
+            factor: vec![0.0; n * wide],
+            permutation: vec![0; wide],
             tau: vec![0.0; wide],
             ends: vec![0; wide],
-            norms: vec![0.0; 2 * max_equality_rows],
+            norms: vec![0.0; 2 * wide],
             null_space: vec![0.0; n * n],
             second_factor: vec![0.0; max_equality_rows * max_equality_rows],
             second_permutation: vec![0; max_equality_rows],
@@ -169,6 +171,35 @@ impl LeastSquares {
             subspace.keep_null_space(rank);
         }
         subspace.basis_is_identity = false;
+    }
+
+    /// Z replaced by the null space of the binding rows' normals (`binding`,
+    /// given in the current basis): those rows stay at their bounds at every
+    /// optimum of the level that found them binding, so for the levels
+    /// below they are equalities. Normals below `threshold` are left out
+    /// (the basis already fixes them). Returns the rank removed.
+    pub(crate) fn freeze(&mut self, binding: &BindingRows, subspace: &mut Subspace, threshold: f64) -> usize {
+        let n = self.n;
+        let width = binding.width;
+        debug_assert_eq!(width, subspace.freedom);
+        let count = binding.rows.len();
+        for j in 0..count {
+            self.factor[j * n..j * n + width].copy_from_slice(binding.normal(j));
+        }
+        self.rank = dense::pivoted_qr(
+            &mut self.factor,
+            n,
+            width,
+            count,
+            threshold,
+            &mut self.permutation,
+            &mut self.tau,
+            &mut self.ends,
+            &mut self.norms,
+        );
+        self.freedom = width;
+        self.shrink_basis(subspace);
+        self.rank
     }
 
     /// Lists the level's nonzero equality rows and returns the largest

@@ -217,6 +217,7 @@ impl Cascade {
             state.candidate.copy_from(&state.subspace.point);
         }
 
+        self.active_set.forget_binding();
         self.clarabel.clear_working(index + 1);
         let own = if has_inequalities {
             OwnRows::Hard
@@ -249,13 +250,16 @@ impl Cascade {
             }
         }
 
+        // Held rows that bind at the level's QP optimum become equalities
+        // of the basis (see `freeze_binding_rows`).
+        let binding = accepted && needs_qp && !self.active_set.binding().rows.is_empty();
         let state = &mut self.state;
         state.subspace.rotation_pending = false;
         if accepted {
             state.subspace.point.copy_from(&state.candidate);
             if rank > 0 {
                 let last = index + 1 == levels.len();
-                if last {
+                if last && !binding {
                     // Only the final level would use the shrunk basis, and
                     // it can do without (see `solve_regularization`).
                     self.deferred_rank = rank;
@@ -264,6 +268,10 @@ impl Cascade {
                 }
             }
         }
+        if binding {
+            self.freeze_binding_rows(settings);
+        }
+        let state = &mut self.state;
         let (slack_norm, met) = state.held.hold(
             level,
             index,
@@ -283,6 +291,26 @@ impl Cascade {
                 slack_norm,
             },
             met,
+        }
+    }
+
+    /// Turns the held rows that bind at the level's QP optimum into
+    /// equalities of the basis and drops them from the held set: the levels
+    /// below could not move them anyway, and now neither list nor check
+    /// them.
+    fn freeze_binding_rows(&mut self, settings: &HqpSettings) {
+        let binding = self.active_set.binding();
+        let state = &mut self.state;
+        let largest = binding
+            .rows
+            .iter()
+            .map(|&(level, row)| state.held.row_norm(level, row))
+            .fold(0.0, f64::max);
+        state
+            .least_squares
+            .freeze(binding, &mut state.subspace, settings.rank_tolerance * largest);
+        for &(level, row) in &binding.rows {
+            state.held.release(level, row);
         }
     }
 
