@@ -109,6 +109,9 @@
 
 mod active_set;
 mod basis;
+/// Exists only for `benches/kernels.rs`; not part of the API.
+#[doc(hidden)]
+pub mod bench_kernels;
 mod cascade;
 mod clarabel_path;
 mod dense;
