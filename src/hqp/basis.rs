@@ -32,6 +32,11 @@ pub(crate) struct Rotation<'a> {
 }
 
 impl Rotation<'_> {
+    /// Coordinates the reflectors touch, summed: `Σ_k ends[k] − k`.
+    pub(crate) fn reach(&self) -> usize {
+        (0..self.count).map(|step| self.ends[step] - step).sum()
+    }
+
     /// `v ← Qᵀ v = H_{count−1} ⋯ H₀ v`.
     fn apply_transpose(&self, v: &mut [f64]) {
         for step in 0..self.count {

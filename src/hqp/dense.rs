@@ -270,8 +270,30 @@ pub(crate) fn null_space_of_reflectors(
     for k in 0..kept {
         out[(rank + k) * kept + k] = 1.0;
     }
+    apply_reflectors_left(factor, factor_stride, tau, ends, rank, out, kept, scratch);
+}
+
+/// `M ← H₀ H₁ ⋯ H_{count−1} M` for the row-major block `M` of `columns`
+/// columns (`block`, as many rows as the reflectors reach), the reflectors
+/// stored by [`pivoted_qr`] in `factor` (leading dimension
+/// `factor_stride`; reflector k acts on rows `k..ends[k]`). Rows of M that
+/// are zero where a reflector reaches are skipped. `scratch` needs
+/// `columns` entries.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn apply_reflectors_left(
+    factor: &[f64],
+    factor_stride: usize,
+    tau: &[f64],
+    ends: &[usize],
+    count: usize,
+    block: &mut [f64],
+    columns: usize,
+    scratch: &mut [f64],
+) {
+    let kept = columns;
+    let out = block;
     let w = &mut scratch[..kept];
-    for step in (0..rank).rev() {
+    for step in (0..count).rev() {
         let scale = tau[step];
         if scale == 0.0 {
             continue;

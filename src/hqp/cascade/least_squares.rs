@@ -5,7 +5,6 @@
 
 use nalgebra::DVector;
 
-use super::active_set_qps::BindingRows;
 use super::subspace::Subspace;
 use crate::hqp::basis::Rotation;
 use crate::hqp::{dense, HqpSettings, Level};
@@ -51,18 +50,17 @@ impl LeastSquares {
     /// Buffers for x ∈ Rⁿ and levels of at most `max_equality_rows`
     /// equality rows.
     pub(crate) fn new(n: usize, max_equality_rows: usize) -> Self {
-        // The factor also takes up to n binding rows (see `freeze`).
         let wide = n.max(max_equality_rows);
         Self {
             n,
             max_equality_rows,
             listed: Vec::with_capacity(max_equality_rows),
             residual: vec![0.0; max_equality_rows],
-            factor: vec![0.0; n * wide],
-            permutation: vec![0; wide],
+            factor: vec![0.0; n * max_equality_rows],
+            permutation: vec![0; max_equality_rows],
             tau: vec![0.0; wide],
             ends: vec![0; wide],
-            norms: vec![0.0; 2 * wide],
+            norms: vec![0.0; 2 * max_equality_rows],
             null_space: vec![0.0; n * n],
             second_factor: vec![0.0; max_equality_rows * max_equality_rows],
             second_permutation: vec![0; max_equality_rows],
@@ -139,67 +137,17 @@ impl LeastSquares {
         }
     }
 
-    /// Z replaced by the null space of `A Z` after a level: the rotation and the drop of the leading `rank` columns, or the
-    /// product with the null-space block Q₂ when that costs fewer
-    /// operations (a level of high rank).
+    /// Z replaced by the null space of `A Z` after a level (see
+    /// [`shrink_by_reflectors`]).
     pub(crate) fn shrink_basis(&mut self, subspace: &mut Subspace) {
-        let (n, rank, freedom) = (self.n, self.rank, self.freedom);
-        if rank == 0 {
-            return;
-        }
-        let kept = freedom - rank;
-        let reach: usize = (0..rank).map(|step| self.ends[step] - step).sum();
-        let rotation_cost = n * reach;
-        let product = if subspace.basis_is_identity { n } else { n * freedom };
-        let null_space_cost = kept * reach + product * kept / 2;
-        if null_space_cost < rotation_cost {
-            dense::null_space_of_reflectors(
-                &self.factor,
-                n,
-                &self.tau,
-                &self.ends,
-                rank,
-                freedom,
-                &mut self.null_space,
-                &mut self.scratch,
-            );
-            subspace.multiply_null_space(&self.null_space, rank);
-        } else {
-            subspace
-                .basis
-                .rotate(&self.factor, n, &self.tau, &self.ends, rank);
-            subspace.keep_null_space(rank);
-        }
-        subspace.basis_is_identity = false;
-    }
-
-    /// Z replaced by the null space of the binding rows' normals (`binding`,
-    /// given in the current basis): those rows stay at their bounds at every
-    /// optimum of the level that found them binding, so for the levels
-    /// below they are equalities. Normals below `threshold` are left out
-    /// (the basis already fixes them). Returns the rank removed.
-    pub(crate) fn freeze(&mut self, binding: &BindingRows, subspace: &mut Subspace, threshold: f64) -> usize {
-        let n = self.n;
-        let width = binding.width;
-        debug_assert_eq!(width, subspace.freedom);
-        let count = binding.rows.len();
-        for j in 0..count {
-            self.factor[j * n..j * n + width].copy_from_slice(binding.normal(j));
-        }
-        self.rank = dense::pivoted_qr(
-            &mut self.factor,
-            n,
-            width,
-            count,
-            threshold,
-            &mut self.permutation,
-            &mut self.tau,
-            &mut self.ends,
-            &mut self.norms,
-        );
-        self.freedom = width;
-        self.shrink_basis(subspace);
-        self.rank
+        let reflectors = Rotation {
+            factor: &self.factor,
+            stride: self.n,
+            tau: &self.tau,
+            ends: &self.ends,
+            count: self.rank,
+        };
+        shrink_by_reflectors(subspace, reflectors, &mut self.null_space, &mut self.scratch);
     }
 
     /// Lists the level's nonzero equality rows and returns the largest
@@ -428,4 +376,35 @@ impl LeastSquares {
     pub(crate) fn permuted_target(&self) -> &[f64] {
         &self.permuted_target
     }
+}
+
+/// `Z ← Z H₀ ⋯ H_{count−1}` without its leading `count` columns: the
+/// rotation of the rows of Z and the drop of those columns, or the product
+/// with the null-space block Q₂ of the reflectors when that costs fewer
+/// operations (many reflectors, few columns kept, or Z = I). `null_space`
+/// holds up to n × n entries, `scratch` n.
+pub(crate) fn shrink_by_reflectors(
+    subspace: &mut Subspace,
+    reflectors: Rotation<'_>,
+    null_space: &mut [f64],
+    scratch: &mut [f64],
+) {
+    let (n, rank, freedom) = (subspace.n, reflectors.count, subspace.freedom);
+    if rank == 0 {
+        return;
+    }
+    let kept = freedom - rank;
+    let reach = reflectors.reach();
+    let rotation_cost = n * reach;
+    let product = if subspace.basis_is_identity { n } else { n * freedom };
+    let null_space_cost = kept * reach + product * kept / 2;
+    let Rotation { factor, stride, tau, ends, .. } = reflectors;
+    if null_space_cost < rotation_cost {
+        dense::null_space_of_reflectors(factor, stride, tau, ends, rank, freedom, null_space, scratch);
+        subspace.multiply_null_space(null_space, rank);
+    } else {
+        subspace.basis.rotate(factor, stride, tau, ends, rank);
+        subspace.keep_null_space(rank);
+    }
+    subspace.basis_is_identity = false;
 }

@@ -5,6 +5,7 @@
 //! [`hqp`](crate::hqp) for the algorithm.
 
 mod active_set_qps;
+mod freeze;
 mod held;
 mod least_squares;
 mod subspace;
@@ -14,6 +15,7 @@ use std::time::Instant;
 use nalgebra::DVector;
 
 use self::active_set_qps::{ActiveSetQps, PrimalObjective};
+use self::freeze::Freeze;
 pub(crate) use self::held::{is_active, row_tolerance, HeldRows};
 use self::least_squares::LeastSquares;
 use self::subspace::Subspace;
@@ -138,6 +140,7 @@ pub(crate) struct Cascade {
     /// Solve every QP with Clarabel.
     pub(crate) use_clarabel: bool,
     memory: WarmStart,
+    freeze: Freeze,
     /// A QP's answer, length n.
     trial: DVector<f64>,
     /// Row values, length max(n, all row counts).
@@ -171,6 +174,7 @@ impl Cascade {
             clarabel: ClarabelPath::new(n, shapes, settings),
             use_clarabel: false,
             memory: WarmStart::new(n, shapes),
+            freeze: Freeze::new(n),
             trial: DVector::zeros(n),
             values: vec![0.0; values_length],
             deferred_rank: 0,
@@ -257,9 +261,9 @@ impl Cascade {
         state.subspace.rotation_pending = false;
         if accepted {
             state.subspace.point.copy_from(&state.candidate);
-            if rank > 0 {
+            if rank > 0 && !binding {
                 let last = index + 1 == levels.len();
-                if last && !binding {
+                if last {
                     // Only the final level would use the shrunk basis, and
                     // it can do without (see `solve_regularization`).
                     self.deferred_rank = rank;
@@ -269,7 +273,7 @@ impl Cascade {
             }
         }
         if binding {
-            self.freeze_binding_rows(settings);
+            self.freeze_binding_rows(rank, settings);
         }
         let state = &mut self.state;
         let (slack_norm, met) = state.held.hold(
@@ -295,10 +299,11 @@ impl Cascade {
     }
 
     /// Turns the held rows that bind at the level's QP optimum into
-    /// equalities of the basis and drops them from the held set: the levels
+    /// equalities of the basis (with the level's own basis update, which
+    /// was left for this) and drops them from the held set: the levels
     /// below could not move them anyway, and now neither list nor check
     /// them.
-    fn freeze_binding_rows(&mut self, settings: &HqpSettings) {
+    fn freeze_binding_rows(&mut self, rank: usize, settings: &HqpSettings) {
         let binding = self.active_set.binding();
         let state = &mut self.state;
         let largest = binding
@@ -306,9 +311,13 @@ impl Cascade {
             .iter()
             .map(|&(level, row)| state.held.row_norm(level, row))
             .fold(0.0, f64::max);
-        state
-            .least_squares
-            .freeze(binding, &mut state.subspace, settings.rank_tolerance * largest);
+        self.freeze.shrink(
+            &mut state.least_squares,
+            rank,
+            binding,
+            &mut state.subspace,
+            settings.rank_tolerance * largest,
+        );
         for &(level, row) in &binding.rows {
             state.held.release(level, row);
         }

@@ -1,0 +1,154 @@
+//! Held rows that bind at a level's QP optimum, made equalities of the
+//! basis: Z shrinks to the null space of the level's rows and of the
+//! binding rows' normals in one update.
+//!
+//! The binding normals come in the level's rotated frame (Z Q, Q the
+//! level's reflectors), past its `rank` objective columns, so the new basis
+//! is `Z Q [0; Q_b₂]` with Q_b₂ the null-space block of the binding
+//! normals' own QR. When few columns are left, forming that block (a
+//! `freedom × kept` matrix) and taking one product with Z costs far less
+//! than rotating every row of Z by both sets of reflectors.
+
+use super::active_set_qps::BindingRows;
+use super::least_squares::{shrink_by_reflectors, LeastSquares};
+use super::subspace::Subspace;
+use crate::hqp::basis::Rotation;
+use crate::hqp::dense;
+
+/// The QR of the binding normals and the blocks of the combined update.
+pub(crate) struct Freeze {
+    n: usize,
+    /// The binding normals and then their pivoted QR, leading dimension n.
+    factor: Vec<f64>,
+    permutation: Vec<usize>,
+    tau: Vec<f64>,
+    ends: Vec<usize>,
+    norms: Vec<f64>,
+    /// Q_b₂, row-major, up to n × n.
+    null_space: Vec<f64>,
+    /// `Q [0; Q_b₂]`, row-major, up to n × n.
+    block: Vec<f64>,
+    scratch: Vec<f64>,
+}
+
+impl Freeze {
+    /// Buffers for x ∈ Rⁿ (at most n binding rows: they are independent
+    /// rows of a working set).
+    pub(crate) fn new(n: usize) -> Self {
+        Self {
+            n,
+            factor: vec![0.0; n * n],
+            permutation: vec![0; n],
+            tau: vec![0.0; n],
+            ends: vec![0; n],
+            norms: vec![0.0; 2 * n],
+            null_space: vec![0.0; n * n],
+            block: vec![0.0; n * n],
+            scratch: vec![0.0; n],
+        }
+    }
+
+    /// After a level of rank `level_rank` whose least squares `level` left
+    /// its reflectors unapplied (Z still the basis its QPs started from): Z
+    /// replaced by the null space of the level's rows and of the binding
+    /// rows' normals (below `threshold` they are left out: Z already fixes
+    /// them). Returns the number of binding normals that took a column.
+    pub(crate) fn shrink(
+        &mut self,
+        level: &mut LeastSquares,
+        level_rank: usize,
+        binding: &BindingRows,
+        subspace: &mut Subspace,
+        threshold: f64,
+    ) -> usize {
+        let rank = self.factor_binding(binding, threshold);
+        let shrink_level = |level: &mut LeastSquares, subspace: &mut Subspace| {
+            if level_rank > 0 {
+                level.shrink_basis(subspace);
+            }
+        };
+        if rank == 0 {
+            shrink_level(level, subspace);
+            return 0;
+        }
+        // A level without equality rows has no reflectors of its own.
+        let level_reflectors = Rotation { count: level_rank, ..level.rotation() };
+        let width = binding.width;
+        let kept = width - rank;
+        let reach = level_reflectors.reach() + self.reflectors(rank).reach();
+        let product = if subspace.basis_is_identity { subspace.n } else { subspace.n * subspace.freedom };
+        let combined_cost = kept * reach + product * kept / 2;
+        if combined_cost < subspace.n * reach {
+            self.combined_block(level_reflectors, rank, width);
+            subspace.multiply_null_space(&self.block, level_reflectors.count + rank);
+            subspace.basis_is_identity = false;
+        } else {
+            shrink_level(level, subspace);
+            let reflectors = Rotation {
+                factor: &self.factor,
+                stride: self.n,
+                tau: &self.tau,
+                ends: &self.ends,
+                count: rank,
+            };
+            shrink_by_reflectors(subspace, reflectors, &mut self.null_space, &mut self.scratch);
+        }
+        rank
+    }
+
+    /// Pivoted QR of the binding normals (`width` long each); returns its
+    /// numerical rank.
+    fn factor_binding(&mut self, binding: &BindingRows, threshold: f64) -> usize {
+        let n = self.n;
+        let width = binding.width;
+        let count = binding.rows.len();
+        for j in 0..count {
+            self.factor[j * n..j * n + width].copy_from_slice(binding.normal(j));
+        }
+        dense::pivoted_qr(
+            &mut self.factor,
+            n,
+            width,
+            count,
+            threshold,
+            &mut self.permutation,
+            &mut self.tau,
+            &mut self.ends,
+            &mut self.norms,
+        )
+    }
+
+    fn reflectors(&self, count: usize) -> Rotation<'_> {
+        Rotation {
+            factor: &self.factor,
+            stride: self.n,
+            tau: &self.tau,
+            ends: &self.ends,
+            count,
+        }
+    }
+
+    /// `Q_level [0; Q_b₂]` into `block` (`(level rank + width) × kept`,
+    /// row-major), Q_b₂ the null-space block of the binding normals' QR of
+    /// rank `rank`.
+    fn combined_block(&mut self, level_reflectors: Rotation<'_>, rank: usize, width: usize) {
+        let kept = width - rank;
+        let level_rank = level_reflectors.count;
+        dense::null_space_of_reflectors(
+            &self.factor,
+            self.n,
+            &self.tau,
+            &self.ends,
+            rank,
+            width,
+            &mut self.null_space,
+            &mut self.scratch,
+        );
+        let height = level_rank + width;
+        let block = &mut self.block[..height * kept];
+        block[..level_rank * kept].fill(0.0);
+        block[level_rank * kept..].copy_from_slice(&self.null_space[..width * kept]);
+        let Rotation { factor, stride, tau, ends, count } = level_reflectors;
+        dense::apply_reflectors_left(factor, stride, tau, ends, count, block, kept, &mut self.scratch);
+    }
+}
