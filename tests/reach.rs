@@ -109,18 +109,22 @@ fn assert_reached_at_rest(hand: &str, ball: Vector3<f64>, report: &ReachReport) 
 
 #[test]
 fn targets_that_need_several_steps_are_reached_by_stepping_again() {
-    // Balls 1.25 m ahead, 1.1 m ahead and 0.6 m out on the reaching hand's
-    // side, and 1.25 m ahead and 0.3 m across the body (grid points of the
-    // README's reach map): after
-    // the first step ξ is at the front foot's toe and the machine lifts the
-    // rear foot (the choice on ξ predicted by (12)), so the robot walks two
-    // or three steps toward the ball. 8 s runs: the walk takes longer than one step.
+    // Balls 1.25 m ahead (straight, and 0.3 m out on the reaching hand's
+    // side, with either hand), 1.1 m ahead and 0.6 m out on that side, and
+    // 1.1 m ahead and 0.6 m across the body (grid points of the README's reach map,
+    // reached in two to four steps however the solver's round-off falls:
+    // the map's multi-step outcomes at its edge are not, see
+    // docs/experiments.md): after the first step ξ is at the front foot's
+    // toe and the machine lifts the rear foot (the choice on ξ predicted by
+    // (12)), so the robot walks two or more steps toward the ball. 8 s
+    // runs: the walk takes longer than one step.
     let robot = common::hrp2();
     let cases = [
         ("right", Vector3::new(1.25, -0.3, 0.8)),
-        ("left", Vector3::new(1.25, 0.0, 0.8)),
-        ("left", Vector3::new(1.1, 0.6, 0.8)),
-        ("left", Vector3::new(1.25, -0.3, 0.8)),
+        ("right", Vector3::new(1.25, 0.0, 0.8)),
+        ("left", Vector3::new(1.25, 0.3, 0.8)),
+        ("right", Vector3::new(1.1, -0.6, 0.8)),
+        ("left", Vector3::new(1.1, -0.6, 1.2)),
     ];
     for (hand, ball) in cases {
         let settings = ReachSettings { mode: Mode::CpStep, hand: hand.into(), ball: Some(ball), duration: 8.0, ..Default::default() };
