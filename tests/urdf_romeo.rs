@@ -301,32 +301,48 @@ fn romeo_cp_step_reach() {
     println!("leg joints at their torque limit before the fall: {legs:?}");
     assert!(!legs.is_empty(), "a leg joint reaches its torque limit before the fall");
 
+    // The URDF's limits: down before its foot lands.
+    let touchdown_before_fall = report.timeline.touchdowns.iter().any(|&t| t < fall.unwrap());
+    assert!(!touchdown_before_fall, "with the URDF's limits the step lands before the fall");
+
     // Every torque limit ten times the URDF's and every speed limit 10 rad/s:
-    // it stays up. Then one group of the URDF's leg limits at a time.
+    // the step lands and the robot stands for 2 s after it. What it does
+    // later (more steps, or a fall at 3.5 s) moves with the solver's
+    // round-off, so it is printed, not asserted.
     println!("== with torque limits x10 and speed limits 10 rad/s");
     let (relaxed, _relaxed_out) = import_romeo_with("", &relaxed_limits(&robot, &[], &[]));
     let (report, _) = reach(&relaxed);
-    assert!(!report.fell(), "{:?}", report.end);
-    let groups: [(&str, &[&str], &[&str]); 7] = [
-        ("hip yaw torque (9.2 N m)", &["HipYaw"], &[]),
-        ("hip roll torque (46.6 N m)", &["HipRoll"], &[]),
-        ("hip pitch torque (46.6 N m)", &["HipPitch"], &[]),
-        ("knee torque (38.2 N m)", &["Knee"], &[]),
-        ("ankle torques (25.8 N m)", &["Ankle"], &[]),
-        ("hip yaw speed (0.32 rad/s)", &[], &["HipYaw"]),
-        ("other leg speeds (2.1 to 6 rad/s)", &[], &["HipRoll", "HipPitch", "Knee", "Ankle"]),
+    let landed = report.timeline.touchdowns.first().copied().expect("with relaxed limits the first step lands");
+    let fall = report.timeline.fall.as_ref().map(|f| f.time);
+    assert!(fall.is_none_or(|t| t > landed + 2.0), "with relaxed limits it falls at {fall:?}, less than 2 s after its step lands at {landed:.3} s");
+    // Then one group of the URDF's leg limits at a time: each of the first
+    // five brings it down within 2.5 s in the two builds we ran; the hip yaw
+    // and roll torques alone leave it to the round-off (a fall at 3.9 or
+    // 4.8 s, a fall at 2.1 s or none), so they are printed only.
+    let groups: [(&str, &[&str], &[&str], bool); 7] = [
+        ("hip pitch torque (46.6 N m)", &["HipPitch"], &[], true),
+        ("knee torque (38.2 N m)", &["Knee"], &[], true),
+        ("ankle torques (25.8 N m)", &["Ankle"], &[], true),
+        ("hip yaw speed (0.32 rad/s)", &[], &["HipYaw"], true),
+        ("other leg speeds (2.1 to 6 rad/s)", &[], &["HipRoll", "HipPitch", "Knee", "Ankle"], true),
+        ("hip yaw torque (9.2 N m)", &["HipYaw"], &[], false),
+        ("hip roll torque (46.6 N m)", &["HipRoll"], &[], false),
     ];
     let mut outcomes = Vec::new();
-    for (what, torque, speed) in groups {
+    for (what, torque, speed, must_fall) in groups {
         println!("== relaxed but for the URDF's {what}");
         let (variant, _variant_out) = import_romeo_with("", &relaxed_limits(&robot, torque, speed));
         let (report, _) = reach(&variant);
-        outcomes.push((what, report.timeline.fall.as_ref().map(|f| f.time), report.closest_hand_distance));
+        outcomes.push((what, report.timeline.fall.as_ref().map(|f| f.time), report.closest_hand_distance, must_fall));
     }
     println!("only this URDF limit kept | outcome | hand closest");
-    for (what, fall, closest) in &outcomes {
+    for (what, fall, closest, _) in &outcomes {
         let outcome = fall.map(|t| format!("falls at {t:.2} s")).unwrap_or_else(|| "stands".into());
         println!("{what} | {outcome} | {:.0} mm", closest * 1e3);
     }
-    assert!(outcomes.iter().all(|(_, fall, _)| fall.is_some()), "each of these limits alone makes it fall (the README says so)");
+    for (what, fall, _, must_fall) in &outcomes {
+        if *must_fall {
+            assert!(fall.is_some_and(|t| t < 2.5), "the URDF's {what} alone: {fall:?}, not a fall within 2.5 s");
+        }
+    }
 }
