@@ -89,6 +89,7 @@ impl ActiveSetQps {
         &self.binding
     }
 
+    /// Empties the binding rows, at the start of each level.
     pub(crate) fn forget_binding(&mut self) {
         self.binding.rows.clear();
     }

@@ -101,7 +101,7 @@ impl HeldRows {
     }
 
     /// Drops row `row` of the held level `level` from the held set: the
-    /// basis now keeps it at its value (see `LeastSquares::freeze`), and a
+    /// basis now keeps it at its value (see `Freeze::shrink`), and a
     /// row no QP can move needs no bounds.
     pub(crate) fn release(&mut self, level: usize, row: usize) {
         self.lower[level][row] = f64::NEG_INFINITY;
