@@ -288,8 +288,13 @@ impl Basis {
         count: usize,
     ) {
         let (n, offset) = (self.n, self.offset);
-        for i in 0..n {
-            let row = &mut self.data[i * n + offset..(i + 1) * n];
+        // Two rows at a time: each row's reflectors are one chain of
+        // dependent dots and axpys, and two chains keep the core busier.
+        // Each row sees the same operations as alone.
+        let mut pairs = self.data.chunks_exact_mut(2 * n);
+        for pair in &mut pairs {
+            let (first, second) = pair.split_at_mut(n);
+            let (first, second) = (&mut first[offset..], &mut second[offset..]);
             for step in 0..count {
                 let scale = tau[step];
                 if scale == 0.0 {
@@ -297,14 +302,19 @@ impl Basis {
                 }
                 let end = ends[step];
                 let tail = &factor[step * factor_stride + step + 1..step * factor_stride + end];
-                let target = &mut row[step..end];
-                let projection = target[0] + dense::dot(tail, &target[1..]);
-                if projection == 0.0 {
+                reflect_row(&mut first[step..end], tail, scale);
+                reflect_row(&mut second[step..end], tail, scale);
+            }
+        }
+        if let Some(last) = pairs.into_remainder().get_mut(offset..n) {
+            for step in 0..count {
+                let scale = tau[step];
+                if scale == 0.0 {
                     continue;
                 }
-                let factor_value = scale * projection;
-                target[0] -= factor_value;
-                dense::axpy(-factor_value, tail, &mut target[1..]);
+                let end = ends[step];
+                let tail = &factor[step * factor_stride + step + 1..step * factor_stride + end];
+                reflect_row(&mut last[step..end], tail, scale);
             }
         }
     }
@@ -345,4 +355,17 @@ impl Basis {
     pub(crate) fn keep_null_space(&mut self, rank: usize) {
         self.offset += rank;
     }
+}
+
+/// `target ← (I − τ v vᵀ) target` for v = [1; tail], left alone when the
+/// reflector does not reach it (zero projection).
+#[inline]
+fn reflect_row(target: &mut [f64], tail: &[f64], scale: f64) {
+    let projection = target[0] + dense::dot(tail, &target[1..]);
+    if projection == 0.0 {
+        return;
+    }
+    let factor_value = scale * projection;
+    target[0] -= factor_value;
+    dense::axpy(-factor_value, tail, &mut target[1..]);
 }
