@@ -48,31 +48,25 @@ impl Freeze {
         }
     }
 
-    /// After a level of rank `level_rank` whose least squares `level` left
-    /// its reflectors unapplied (Z still the basis its QPs started from): Z
-    /// replaced by the null space of the level's rows and of the binding
-    /// rows' normals (below `threshold` they are left out: Z already fixes
-    /// them). Returns the number of binding normals that took a column.
+    /// After a level whose least squares `level` left its reflectors
+    /// unapplied (Z still the basis its QPs started from; none for a level
+    /// without equality rows): Z replaced by the null space of the level's
+    /// rows and of the binding rows' normals (below `threshold` they are
+    /// left out: Z already fixes them). Returns the number of binding
+    /// normals that took a column.
     pub(crate) fn shrink(
         &mut self,
         level: &mut LeastSquares,
-        level_rank: usize,
         binding: &BindingRows,
         subspace: &mut Subspace,
         threshold: f64,
     ) -> usize {
         let rank = self.factor_binding(binding, threshold);
-        let shrink_level = |level: &mut LeastSquares, subspace: &mut Subspace| {
-            if level_rank > 0 {
-                level.shrink_basis(subspace);
-            }
-        };
         if rank == 0 {
-            shrink_level(level, subspace);
+            level.shrink_basis(subspace);
             return 0;
         }
-        // A level without equality rows has no reflectors of its own.
-        let level_reflectors = Rotation { count: level_rank, ..level.rotation() };
+        let level_reflectors = level.rotation();
         let width = binding.width;
         let kept = width - rank;
         let reach = level_reflectors.reach() + self.reflectors(rank).reach();
@@ -83,7 +77,7 @@ impl Freeze {
             subspace.multiply_null_space(&self.block, level_reflectors.count + rank);
             subspace.basis_is_identity = false;
         } else {
-            shrink_level(level, subspace);
+            level.shrink_basis(subspace);
             let reflectors = Rotation {
                 factor: &self.factor,
                 stride: self.n,

@@ -124,6 +124,13 @@ impl LeastSquares {
         rank
     }
 
+    /// Forgets the last solve, for a level without equality rows: it has
+    /// no reflectors (rank 0) for its QPs or its basis update.
+    pub(crate) fn clear(&mut self) {
+        self.listed.clear();
+        self.rank = 0;
+    }
+
     /// The last solve's reflectors, for a QP that works in the rotated
     /// basis (its leading `rank` columns span the row space of `A Z`, the
     /// rest its null space) without rotating the stored one.

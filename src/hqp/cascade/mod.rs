@@ -218,6 +218,7 @@ impl Cascade {
             );
             method = LevelMethod::LeastSquares;
         } else {
+            state.least_squares.clear();
             state.candidate.copy_from(&state.subspace.point);
         }
 
@@ -273,7 +274,7 @@ impl Cascade {
             }
         }
         if binding {
-            self.freeze_binding_rows(rank, settings);
+            self.freeze_binding_rows(settings);
         }
         let state = &mut self.state;
         let (slack_norm, met) = state.held.hold(
@@ -303,7 +304,7 @@ impl Cascade {
     /// was left for this) and drops them from the held set: the levels
     /// below could not move them anyway, and now neither list nor check
     /// them.
-    fn freeze_binding_rows(&mut self, rank: usize, settings: &HqpSettings) {
+    fn freeze_binding_rows(&mut self, settings: &HqpSettings) {
         let binding = self.active_set.binding();
         let state = &mut self.state;
         let largest = binding
@@ -313,7 +314,6 @@ impl Cascade {
             .fold(0.0, f64::max);
         self.freeze.shrink(
             &mut state.least_squares,
-            rank,
             binding,
             &mut state.subspace,
             settings.rank_tolerance * largest,
