@@ -13,29 +13,91 @@ pub(crate) struct SparseRows {
     lengths: Vec<usize>,
     columns: Vec<usize>,
     values: Vec<f64>,
+    /// Which entries of the last gathered matrix were nonzero, one bit per
+    /// entry (see [`find_pattern`](Self::find_pattern)).
+    pattern: Vec<u64>,
+    /// The same for the matrix being gathered.
+    new_pattern: Vec<u64>,
+    /// `pattern` describes `columns` and `lengths`.
+    pattern_valid: bool,
 }
 
 impl SparseRows {
     /// Room for a `rows × n` matrix.
     pub(crate) fn new(rows: usize, n: usize) -> Self {
+        let words = n.div_ceil(64);
         Self {
             n,
             lengths: vec![0; rows],
             columns: vec![0; rows * n],
             values: vec![0.0; rows * n],
+            pattern: vec![0; words * rows],
+            new_pattern: vec![0; words * rows],
+            pattern_valid: false,
         }
     }
 
     /// Gathers the nonzeros of `matrix` (its shape as at construction) and
-    /// writes the Euclidean norm of every row into `norms`.
+    /// writes the Euclidean norm of every row into `norms`. A level's
+    /// sparsity changes only with the contact set, so the nonzero pattern
+    /// is compared with the last one first: when it is the same, only the
+    /// values are read again, in the same order.
     pub(crate) fn gather(&mut self, matrix: &DMatrix<f64>, norms: &mut [f64]) {
+        let rows = matrix.nrows();
+        if rows == 0 {
+            self.lengths.fill(0);
+            return;
+        }
+        self.find_pattern(matrix);
+        if self.pattern_valid && self.pattern == self.new_pattern {
+            self.refill_values(matrix, norms);
+        } else {
+            self.gather_all(matrix, norms);
+            std::mem::swap(&mut self.pattern, &mut self.new_pattern);
+            self.pattern_valid = true;
+        }
+    }
+
+    /// The nonzero pattern of `matrix` into `new_pattern`: bit `c % 64`
+    /// of word `(c / 64) * rows + r` says whether entry (r, c) is nonzero
+    /// (so that each column's test runs down contiguous words).
+    fn find_pattern(&mut self, matrix: &DMatrix<f64>) {
+        let rows = matrix.nrows();
+        self.new_pattern.fill(0);
+        for (column, entries) in matrix.as_slice().chunks_exact(rows).enumerate() {
+            let word = column / 64;
+            let shift = column % 64;
+            let masks = &mut self.new_pattern[word * rows..(word + 1) * rows];
+            for (mask, &value) in masks.iter_mut().zip(entries) {
+                *mask |= u64::from(value != 0.0) << shift;
+            }
+        }
+    }
+
+    /// The values at the known pattern, row by row (each row's entries in
+    /// column order, as [`gather_all`](Self::gather_all) leaves them).
+    fn refill_values(&mut self, matrix: &DMatrix<f64>, norms: &mut [f64]) {
+        let n = self.n;
+        let rows = matrix.nrows();
+        let entries = matrix.as_slice();
+        for (row, norm) in norms.iter_mut().enumerate().take(rows) {
+            let start = row * n;
+            let end = start + self.lengths[row];
+            let mut sum = 0.0;
+            for (value, &column) in self.values[start..end].iter_mut().zip(&self.columns[start..end]) {
+                *value = entries[column * rows + row];
+                sum += *value * *value;
+            }
+            *norm = sum.sqrt();
+        }
+    }
+
+    /// Every nonzero of `matrix`, its columns and the row norms.
+    fn gather_all(&mut self, matrix: &DMatrix<f64>, norms: &mut [f64]) {
         let n = self.n;
         let rows = matrix.nrows();
         self.lengths.fill(0);
         norms.fill(0.0);
-        if rows == 0 {
-            return;
-        }
         for (column, entries) in matrix.as_slice().chunks_exact(rows).enumerate() {
             for (row, &value) in entries.iter().enumerate() {
                 if value != 0.0 {
@@ -85,6 +147,62 @@ impl SparseRows {
     pub(crate) fn multiply(&self, x: &[f64], out: &mut [f64]) {
         for (row, value) in out.iter_mut().enumerate().take(self.lengths.len()) {
             *value = self.row_dot(row, x);
+        }
+    }
+}
+
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DVector;
+
+    /// Rows, values and norms as a fresh gather of `matrix` gives them.
+    fn expected(matrix: &DMatrix<f64>) -> Vec<(Vec<usize>, Vec<f64>, f64)> {
+        (0..matrix.nrows())
+            .map(|row| {
+                let columns: Vec<usize> = (0..matrix.ncols()).filter(|&c| matrix[(row, c)] != 0.0).collect();
+                let values: Vec<f64> = columns.iter().map(|&c| matrix[(row, c)]).collect();
+                let norm = values.iter().map(|v| v * v).sum::<f64>().sqrt();
+                (columns, values, norm)
+            })
+            .collect()
+    }
+
+    fn check(sparse: &mut SparseRows, matrix: &DMatrix<f64>) {
+        let mut norms = vec![0.0; matrix.nrows()];
+        sparse.gather(matrix, &mut norms);
+        for (row, (columns, values, norm)) in expected(matrix).into_iter().enumerate() {
+            let (got_columns, got_values) = sparse.row(row);
+            assert_eq!(got_columns, &columns[..], "row {row}");
+            assert_eq!(got_values, &values[..], "row {row}");
+            assert_eq!(norms[row], norm, "row {row}");
+        }
+    }
+
+    #[test]
+    fn gather_follows_values_and_pattern_changes() {
+        // 70 columns: the pattern spans two words per row.
+        let (rows, n) = (5, 70);
+        let mut matrix = DMatrix::from_fn(rows, n, |r, c| if (r + c) % 3 == 0 { (r * n + c) as f64 + 0.5 } else { 0.0 });
+        let mut sparse = SparseRows::new(rows, n);
+        check(&mut sparse, &matrix);
+        // Same pattern, new values: the refill path.
+        matrix.iter_mut().for_each(|v| *v *= -2.0);
+        check(&mut sparse, &matrix);
+        // A zero becomes nonzero past column 64, a nonzero becomes zero.
+        matrix[(1, 66)] = 4.0;
+        matrix[(0, 0)] = 0.0;
+        check(&mut sparse, &matrix);
+        // A negative zero counts as zero.
+        matrix[(1, 66)] = -0.0;
+        check(&mut sparse, &matrix);
+        let mut out = vec![0.0; rows];
+        let x: Vec<f64> = (0..n).map(|c| c as f64).collect();
+        sparse.multiply(&x, &mut out);
+        let dense = &matrix * DVector::from_vec(x);
+        for row in 0..rows {
+            assert!((out[row] - dense[row]).abs() <= 1e-9 * dense[row].abs().max(1.0));
         }
     }
 }
