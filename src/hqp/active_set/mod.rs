@@ -233,7 +233,7 @@ impl ActiveSet {
         self.x[..self.n].copy_from_slice(space.base);
         self.list.has_normal[..count].fill(false);
         self.list.state[..count].fill(RowState::Free);
-        self.list.products(space, space.base, false);
+        self.list.products_at_base(space);
         self.face.invalidate();
     }
 

@@ -29,6 +29,9 @@ pub(crate) struct Row {
     /// same QP in the previous solve (see
     /// [`working_state`](super::ActiveSet::working_state)).
     pub(crate) hint: RowHint,
+    /// `c·x` at the QP's base point, when the caller has computed it
+    /// already (the same product the solver would take).
+    pub(crate) base_value: Option<f64>,
 }
 
 /// The listed rows of a QP, their states, values and projected normals.
@@ -108,6 +111,20 @@ impl RowList {
             let sparse = &space.sparse[level_index];
             for (value, row) in out[start..end].iter_mut().zip(&self.rows[start..end]) {
                 *value = sparse.row_dot(row.row, y);
+            }
+        }
+    }
+
+    /// `c_i · base` for every listed row into `values`, taking the values
+    /// the rows bring where they have one.
+    pub(super) fn products_at_base(&mut self, space: &Space) {
+        for &(level_index, start, end) in &self.segments {
+            let sparse = &space.sparse[level_index];
+            for (value, row) in self.values[start..end].iter_mut().zip(&self.rows[start..end]) {
+                *value = match row.base_value {
+                    Some(known) => known,
+                    None => sparse.row_dot(row.row, space.base),
+                };
             }
         }
     }

@@ -30,11 +30,11 @@ pub(crate) enum PrimalObjective {
     MinimumNorm,
 }
 
-/// The active-set solvers and the scratch of listing their rows.
+/// The active-set solvers, the scratch of writing their objectives and
+/// the rows binding at the last least-squares QP.
 pub(crate) struct ActiveSetQps {
     solver: ActiveSet,
-    /// Row values at x₀ and objective scratch, length of the largest row
-    /// count.
+    /// Objective scratch, length of the largest row count.
     scratch: Vec<f64>,
     /// The held rows that bind at the optimum of the last least-squares
     /// QP of a level (see [`BindingRows`]).
@@ -240,10 +240,7 @@ impl ActiveSetQps {
                 continue;
             }
             let own_level = level_index >= held.count();
-            if contain_point && !own_level {
-                held.sparse()[level_index]
-                    .multiply(problem.subspace.point.as_slice(), &mut self.scratch);
-            }
+            let sparse = &held.sparse()[level_index];
             let (lower_bounds, upper_bounds) = held.bounds(level_index, level);
             for row in 0..rows {
                 let (lower, upper) = (lower_bounds[row], upper_bounds[row]);
@@ -251,15 +248,21 @@ impl ActiveSetQps {
                     continue;
                 }
                 let margin = row_tolerance(tolerance, lower, upper);
+                let mut base_value = None;
                 let (lower, upper, role) = if own_level && own == OwnRows::Elastic {
                     (lower, upper, Role::Soft)
                 } else {
                     let (mut lower, mut upper) = (lower - margin, upper + margin);
                     if contain_point && !own_level {
                         // As in the Clarabel path: x₀ must be feasible.
-                        let value = self.scratch[row];
+                        let value = sparse.row_dot(row, problem.subspace.point.as_slice());
                         lower = lower.min(value);
                         upper = upper.max(value);
+                        // The primal solver starts at x₀: it need not take
+                        // the same product again.
+                        if solver == QpSolverKind::Primal {
+                            base_value = Some(value);
+                        }
                     }
                     (lower, upper, Role::Hard)
                 };
@@ -274,6 +277,7 @@ impl ActiveSetQps {
                     margin,
                     tight: 2.0 * margin,
                     hint: hints[level_index][row],
+                    base_value,
                 });
                 if !pushed {
                     return false;
