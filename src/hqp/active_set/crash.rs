@@ -109,6 +109,7 @@ impl ActiveSet {
         for (value, delta) in self.z[..columns].iter_mut().zip(correction.iter()) {
             *value += delta;
         }
+        self.values_at_x = false;
         for &i in &self.working.soft {
             let moved = dense::dot(
                 &self.list.normals[i * n..i * n + columns],

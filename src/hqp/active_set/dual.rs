@@ -280,6 +280,7 @@ impl ActiveSet {
         let n = self.n;
         let columns = space.columns;
         let count = self.list.rows.len();
+        self.values_at_x = false;
         if warm_phase {
             for i in 0..count {
                 if self.list.has_normal[i] {

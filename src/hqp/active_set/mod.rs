@@ -123,6 +123,9 @@ pub(crate) struct ActiveSet {
     objective: Objective,
     /// The primal method's working set and the QR of its normals.
     working: WorkingSet,
+    /// The row values are the products at the current x (computed by
+    /// [`refresh_values`](Self::refresh_values), not stepped since).
+    values_at_x: bool,
     /// Scratch of the primal method's face solves and multipliers.
     face: FaceWork,
 }
@@ -151,6 +154,7 @@ impl ActiveSet {
             objective: Objective::new(n, max_objective_rows),
             working: WorkingSet::new(n, total_rows, wide),
             face: FaceWork::new(n, stacked_rows, wide),
+            values_at_x: false,
         }
     }
 
@@ -209,12 +213,16 @@ impl ActiveSet {
 
     /// Checks the last solution against every hard row of the QP, with
     /// the row's `margin`, from freshly computed values (the solvers update
-    /// values incrementally).
+    /// values incrementally; values computed at this x and not stepped
+    /// since are fresh already).
     pub(crate) fn verify(&mut self, space: &Space) -> bool {
         if !self.x[..self.n].iter().all(|value| value.is_finite()) {
             return false;
         }
-        self.list.products(space, &self.x, false);
+        if !self.values_at_x {
+            self.list.products(space, &self.x, false);
+            self.values_at_x = true;
+        }
         self.list
             .rows
             .iter()
@@ -234,6 +242,7 @@ impl ActiveSet {
         self.list.has_normal[..count].fill(false);
         self.list.state[..count].fill(RowState::Free);
         self.list.products_at_base(space);
+        self.values_at_x = false;
         self.face.invalidate();
     }
 
@@ -264,6 +273,7 @@ impl ActiveSet {
     fn refresh_values(&mut self, space: &Space) {
         self.point_from_coordinates(space);
         self.list.products(space, &self.x, false);
+        self.values_at_x = true;
     }
 }
 

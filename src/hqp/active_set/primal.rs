@@ -126,6 +126,7 @@ impl ActiveSet {
             for (value, step) in self.z[..columns].iter_mut().zip(&self.face.step[..columns]) {
                 *value += alpha * step;
             }
+            self.values_at_x = false;
             for (value, slope) in self.list.values[..count].iter_mut().zip(&self.list.slopes) {
                 *value += alpha * slope;
             }
@@ -182,6 +183,7 @@ impl ActiveSet {
         let count = self.list.rows.len();
         self.z[..space.columns].fill(0.0);
         self.list.values[..count].copy_from_slice(&self.list.base_values[..count]);
+        self.values_at_x = false;
         self.list.state[..count].fill(RowState::Free);
         self.working.clear();
         for i in 0..count {
