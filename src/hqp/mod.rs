@@ -68,9 +68,10 @@
 //!    dropped, or, when that costs less (a level of high rank, or Z = I),
 //!    Z is replaced by `Z Q₂` with Q₂ the null-space block of Q. After the
 //!    last level the update is left to the final level, which takes the
-//!    minimum-norm point through the reflectors and needs the shrunk basis
-//!    only for a QP. The level's inequality rows join the held set with
-//!    their optimal slack.
+//!    minimum-norm point through the reflectors and, if that point violates
+//!    a held row, solves its dual QP in `Z Q` as the level QPs do; it needs
+//!    the shrunk basis only for its other solvers. The level's inequality
+//!    rows join the held set with their optimal slack.
 //! 6. After a least-squares or elastic QP solved by the primal method,
 //!    every held row whose multiplier is clearly positive (above 1e-6 of
 //!    the gradient's scale) becomes an equality of the basis: Z shrinks
@@ -80,7 +81,9 @@
 //!    set is the feasible set with the residual fixed, and there any KKT
 //!    multiplier λᵢ > 0 keeps row i at its bound (λᵀ(C x' − C x*) = 0 with
 //!    every term of one sign). The levels below then neither list nor
-//!    check those rows and work in a smaller space. A feasibility or
+//!    check those rows and work in a smaller space. Rows whose normals Z
+//!    already fixes (nothing left past the level's rank) only leave the
+//!    held set, and the level's own update goes on as in step 5. A feasibility or
 //!    minimum-norm QP (the dual method) freezes nothing: its objective is
 //!    not the level's.
 //!

@@ -53,7 +53,8 @@ impl Freeze {
     /// without equality rows): Z replaced by the null space of the level's
     /// rows and of the binding rows' normals (below `threshold` they are
     /// left out: Z already fixes them). Returns the number of binding
-    /// normals that took a column.
+    /// normals that took a column; when that is 0, Z is left as it was,
+    /// the level's own update still to do.
     pub(crate) fn shrink(
         &mut self,
         level: &mut LeastSquares,
@@ -63,7 +64,6 @@ impl Freeze {
     ) -> usize {
         let rank = self.factor_binding(binding, threshold);
         if rank == 0 {
-            level.shrink_basis(subspace);
             return 0;
         }
         let level_reflectors = level.rotation();

@@ -256,13 +256,15 @@ impl Cascade {
         }
 
         // Held rows that bind at the level's QP optimum become equalities
-        // of the basis (see `freeze_binding_rows`).
+        // of the basis (see `freeze_binding_rows`), in the same update as
+        // the level's own rows when their normals take a column.
         let binding = accepted && needs_qp && !self.active_set.binding().rows.is_empty();
+        self.state.subspace.rotation_pending = false;
+        let frozen = if binding { self.freeze_binding_rows(settings) } else { 0 };
         let state = &mut self.state;
-        state.subspace.rotation_pending = false;
         if accepted {
             state.subspace.point.copy_from(&state.candidate);
-            if rank > 0 && !binding {
+            if rank > 0 && frozen == 0 {
                 let last = index + 1 == levels.len();
                 if last {
                     // Only the final level would use the shrunk basis, and
@@ -272,9 +274,6 @@ impl Cascade {
                     state.least_squares.shrink_basis(&mut state.subspace);
                 }
             }
-        }
-        if binding {
-            self.freeze_binding_rows(settings);
         }
         let state = &mut self.state;
         let (slack_norm, met) = state.held.hold(
@@ -303,8 +302,10 @@ impl Cascade {
     /// equalities of the basis (with the level's own basis update, which
     /// was left for this) and drops them from the held set: the levels
     /// below could not move them anyway, and now neither list nor check
-    /// them.
-    fn freeze_binding_rows(&mut self, settings: &HqpSettings) {
+    /// them. Returns how many of their normals took a column of the basis;
+    /// when none did, Z already fixes them and the level's own basis
+    /// update is still to be done.
+    fn freeze_binding_rows(&mut self, settings: &HqpSettings) -> usize {
         let binding = self.active_set.binding();
         let state = &mut self.state;
         let largest = binding
@@ -312,7 +313,7 @@ impl Cascade {
             .iter()
             .map(|&(level, row)| state.held.row_norm(level, row))
             .fold(0.0, f64::max);
-        self.freeze.shrink(
+        let frozen = self.freeze.shrink(
             &mut state.least_squares,
             binding,
             &mut state.subspace,
@@ -321,6 +322,7 @@ impl Cascade {
         for &(level, row) in &binding.rows {
             state.held.release(level, row);
         }
+        frozen
     }
 
     /// The QPs of a level whose least-squares point violates a row: for an
@@ -378,26 +380,11 @@ impl Cascade {
             return report;
         }
         if self.deferred_rank > 0 {
-            // The minimum-norm point through the last level's reflectors;
-            // the basis is shrunk only if a QP needs it.
-            state
-                .least_squares
-                .minimum_norm_after_last(&state.subspace, &mut state.candidate);
-            self.clarabel.clear_working(levels.len());
-            let problem = self.state.problem(levels, self.state.held.count(), settings);
-            let violated = problem.flag_violations(
-                OwnRows::Skip,
-                problem.candidate,
-                self.clarabel.working_mut(),
-                &mut self.values,
-            );
-            let state = &mut self.state;
-            if violated.total == 0 {
-                state.subspace.point.copy_from(&state.candidate);
-                report.method = LevelMethod::LeastSquares;
+            if self.regularize_in_last_frame(levels, settings, &mut report) {
                 report.solve_time = start.elapsed();
                 return report;
             }
+            let state = &mut self.state;
             state.least_squares.shrink_basis(&mut state.subspace);
             self.deferred_rank = 0;
         }
@@ -425,7 +412,10 @@ impl Cascade {
         report.method = LevelMethod::QuadraticProgram;
         let last = problem.listed_levels(OwnRows::Skip);
         self.clarabel.recall(&self.memory, index, last);
-        let mut stats = QpStats::default();
+        let mut stats = QpStats {
+            active_set_iterations: report.active_set_iterations,
+            ..QpStats::default()
+        };
         let status = self.minimum_norm_stage(levels, index, settings, &mut stats);
         if status.is_usable() {
             self.state.subspace.point.copy_from(&self.trial);
@@ -521,6 +511,65 @@ impl Cascade {
         );
         stats.clarabel_iterations += iterations;
         status
+    }
+
+    /// The final level after a last level whose basis update was left
+    /// (`deferred_rank`), without that update: the minimum-norm point
+    /// through the last level's reflectors and, if it violates a held row,
+    /// the dual QP around it in the columns those reflectors leave,
+    /// `Z Q [0; I]` (`rank..freedom` of the rotated basis). Returns true
+    /// with the answer in x₀; false if the basis must be shrunk for the
+    /// other solvers (the dual one failed, or Clarabel is asked for).
+    fn regularize_in_last_frame(
+        &mut self,
+        levels: &[Level],
+        settings: &HqpSettings,
+        report: &mut LevelReport,
+    ) -> bool {
+        let state = &mut self.state;
+        state
+            .least_squares
+            .minimum_norm_after_last(&state.subspace, &mut state.candidate);
+        self.clarabel.clear_working(levels.len());
+        let index = self.state.held.count();
+        let problem = self.state.problem(levels, index, settings);
+        let violated = problem.flag_violations(
+            OwnRows::Skip,
+            problem.candidate,
+            self.clarabel.working_mut(),
+            &mut self.values,
+        );
+        if violated.total == 0 {
+            let state = &mut self.state;
+            state.subspace.point.copy_from(&state.candidate);
+            report.method = LevelMethod::LeastSquares;
+            return true;
+        }
+        report.method = LevelMethod::QuadraticProgram;
+        if self.use_clarabel {
+            return false;
+        }
+        let rank = self.deferred_rank;
+        self.state.subspace.rotation_pending = true;
+        let problem = self.state.problem(levels, index, settings);
+        let columns = problem.subspace.freedom - rank;
+        let outcome = self.active_set.run_dual(
+            &problem,
+            OwnRows::Skip,
+            rank,
+            columns,
+            &mut self.memory,
+            &mut self.trial,
+        );
+        self.state.subspace.rotation_pending = false;
+        report.solver = QpSolver::ActiveSet;
+        report.active_set_iterations = outcome.iterations;
+        report.iterations = outcome.iterations;
+        if outcome.status != Status::Optimal {
+            return false;
+        }
+        self.state.subspace.point.copy_from(&self.trial);
+        true
     }
 
     /// The final level's QP, `min ½‖x₀ + Z z‖²` under the held rows: the
