@@ -46,11 +46,15 @@ pub(crate) fn dot(left: &[f64], right: &[f64]) -> f64 {
 /// then the identity). Same conventions as LAPACK's `dlarfg`.
 pub(crate) fn make_reflector(vector: &mut [f64]) -> f64 {
     let alpha = vector[0];
-    let tail_norm = dot(&vector[1..], &vector[1..]).sqrt();
-    if tail_norm == 0.0 {
+    let tail_squared = dot(&vector[1..], &vector[1..]);
+    if tail_squared == 0.0 {
         return 0.0;
     }
-    let norm = alpha.hypot(tail_norm);
+    // No `hypot`: its overflow guard costs more than the rest of the
+    // reflector at these sizes, and the entries here are nowhere near
+    // 1e150 (a squared norm that overflowed would show as a non-finite
+    // answer, which every caller checks).
+    let norm = (alpha * alpha + tail_squared).sqrt();
     let beta = if alpha >= 0.0 { -norm } else { norm };
     let tau = (beta - alpha) / beta;
     let scale = 1.0 / (alpha - beta);

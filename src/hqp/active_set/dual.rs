@@ -350,7 +350,7 @@ impl ActiveSet {
             if b == 0.0 {
                 continue;
             }
-            let h = a.hypot(b);
+            let h = (a * a + b * b).sqrt();
             let (cosine, sine) = (a / h, b / h);
             self.dual.d[column - 1] = h;
             self.dual.d[column] = 0.0;
@@ -387,7 +387,7 @@ impl ActiveSet {
             if b == 0.0 {
                 continue;
             }
-            let h = a.hypot(b);
+            let h = (a * a + b * b).sqrt();
             let (cosine, sine) = (a / h, b / h);
             r[position + position * columns] = h;
             r[position + 1 + position * columns] = 0.0;
