@@ -393,24 +393,13 @@ impl Cascade {
             .least_squares
             .minimum_norm(&state.subspace, &mut state.candidate);
         report.method = LevelMethod::LeastSquares;
-
-        self.clarabel.clear_working(levels.len());
-        let index = self.state.held.count();
-        let problem = self.state.problem(levels, index, settings);
-        let violated = problem.flag_violations(
-            OwnRows::Skip,
-            problem.candidate,
-            self.clarabel.working_mut(),
-            &mut self.values,
-        );
-        if violated.total == 0 {
-            let state = &mut self.state;
-            state.subspace.point.copy_from(&state.candidate);
+        if self.take_candidate_if_feasible(levels, settings) {
             report.solve_time = start.elapsed();
             return report;
         }
         report.method = LevelMethod::QuadraticProgram;
-        let last = problem.listed_levels(OwnRows::Skip);
+        let index = self.state.held.count();
+        let last = self.state.problem(levels, index, settings).listed_levels(OwnRows::Skip);
         self.clarabel.recall(&self.memory, index, last);
         let mut stats = QpStats {
             active_set_iterations: report.active_set_iterations,
@@ -513,6 +502,26 @@ impl Cascade {
         status
     }
 
+    /// The final level's candidate (a minimum-norm point) becomes x₀ if it
+    /// meets every held row; the rows it violates are flagged for the
+    /// Clarabel path otherwise. Returns whether it was taken.
+    fn take_candidate_if_feasible(&mut self, levels: &[Level], settings: &HqpSettings) -> bool {
+        self.clarabel.clear_working(levels.len());
+        let problem = self.state.problem(levels, self.state.held.count(), settings);
+        let violated = problem.flag_violations(
+            OwnRows::Skip,
+            problem.candidate,
+            self.clarabel.working_mut(),
+            &mut self.values,
+        );
+        if violated.total > 0 {
+            return false;
+        }
+        let state = &mut self.state;
+        state.subspace.point.copy_from(&state.candidate);
+        true
+    }
+
     /// The final level after a last level whose basis update was left
     /// (`deferred_rank`), without that update: the minimum-norm point
     /// through the last level's reflectors and, if it violates a held row,
@@ -530,18 +539,7 @@ impl Cascade {
         state
             .least_squares
             .minimum_norm_after_last(&state.subspace, &mut state.candidate);
-        self.clarabel.clear_working(levels.len());
-        let index = self.state.held.count();
-        let problem = self.state.problem(levels, index, settings);
-        let violated = problem.flag_violations(
-            OwnRows::Skip,
-            problem.candidate,
-            self.clarabel.working_mut(),
-            &mut self.values,
-        );
-        if violated.total == 0 {
-            let state = &mut self.state;
-            state.subspace.point.copy_from(&state.candidate);
+        if self.take_candidate_if_feasible(levels, settings) {
             report.method = LevelMethod::LeastSquares;
             return true;
         }
@@ -550,6 +548,7 @@ impl Cascade {
             return false;
         }
         let rank = self.deferred_rank;
+        let index = self.state.held.count();
         self.state.subspace.rotation_pending = true;
         let problem = self.state.problem(levels, index, settings);
         let columns = problem.subspace.freedom - rank;
