@@ -87,9 +87,10 @@
 //!    minimum-norm QP (the dual method) freezes nothing: its objective is
 //!    not the level's.
 //!
-//! Every inequality row's nonzeros are gathered once per solve, so the row
-//! values `C x` (taken at every level and active-set step) and the
-//! projected normals `Zᵀc` cost what the rows hold.
+//! Every inequality row's nonzeros are gathered once per solve (only their
+//! values when the nonzero pattern is the last solve's), so the row values
+//! `C x` (taken at every level and active-set step) and the projected
+//! normals `Zᵀc` cost what the rows hold.
 //!
 //! # Tolerances
 //!
