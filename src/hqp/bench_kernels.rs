@@ -1,5 +1,5 @@
 //! Thin wrappers of the `dense` kernels (which stay crate-private), with
-//! their buffers held by the caller in a [`QrBuffers`].
+//! their buffers held by the caller in a `QrBuffers`.
 
 use super::dense;
 
