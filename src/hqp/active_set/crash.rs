@@ -3,7 +3,7 @@
 //! there from the base point one row at a time.
 
 use super::row_state::{Bound, Role, RowHint, RowState};
-use super::{dense, ActiveSet, Space};
+use super::{dense, ActiveSet, Space, DEPENDENCE};
 
 /// Rounds of the primal warm start (face optimum, add violated rows); each
 /// costs about one primal iteration, a failed warm start a walk from x₀.
@@ -12,10 +12,12 @@ const CRASH_ROUNDS: usize = 10;
 impl ActiveSet {
     /// Warm start of the primal method: the optimum of the face of the
     /// hinted working set (its hard rows at their bounds, its soft rows
-    /// active), then every row violated there joins the working set and the
-    /// face is solved again, a few times. Returns true with a feasible
-    /// point, its working set and soft set in place; false if no feasible
-    /// point came out (the caller then starts at z = 0).
+    /// active), then every row violated there joins the working set (a row
+    /// set aside as dependent on it, in exchange for a working row, see
+    /// [`exchange_set_aside`](Self::exchange_set_aside)) and the face is
+    /// solved again, a few times. Returns true with a feasible point, its
+    /// working set and soft set in place; false if no feasible point came
+    /// out (the caller then starts at z = 0).
     pub(super) fn crash(&mut self, space: &Space, iterations: &mut u32) -> bool {
         let columns = space.columns;
         let count = self.list.rows.len();
@@ -40,13 +42,20 @@ impl ActiveSet {
             {
                 return false;
             }
-            let Some(violated) = self.activate_violated(space) else {
-                return false;
+            let (added, set_aside) = self.activate_violated(space);
+            let exchanged = match set_aside {
+                Some((i, side)) => {
+                    if !self.exchange_set_aside(i, side, columns) {
+                        return false;
+                    }
+                    true
+                }
+                None => false,
             };
-            if !violated {
+            if !added && !exchanged {
                 return true;
             }
-            if round > 0 && k == previous && self.working.soft.len() == previous_soft {
+            if round > 0 && !exchanged && k == previous && self.working.soft.len() == previous_soft {
                 // The rows added last round were all dependent on the
                 // working set: it cannot be made feasible this way.
                 return false;
@@ -121,16 +130,26 @@ impl ActiveSet {
 
     /// Adds every free row the current point violates (hard rows beyond
     /// their tolerance, soft rows at all) to the working set. Returns
-    /// whether any was added, or None if a set-aside row is violated
-    /// beyond its margin (this face cannot meet it).
-    fn activate_violated(&mut self, space: &Space) -> Option<bool> {
+    /// whether any was added, and the set-aside row violated the most
+    /// beyond its margin (relative to its norm) with the bound it breaks.
+    fn activate_violated(&mut self, space: &Space) -> (bool, Option<(usize, Bound)>) {
         let mut violated = false;
+        let mut set_aside = None;
+        let mut worst = 0.0;
         for i in 0..self.list.rows.len() {
             let row = self.list.rows[i];
             let value = self.list.values[i];
             if self.list.state[i] == RowState::Ignored {
-                if value > row.upper + row.margin || value < row.lower - row.margin {
-                    return None;
+                let (excess, side) = if value > row.upper + row.margin {
+                    (value - row.upper, Bound::Upper)
+                } else if value < row.lower - row.margin {
+                    (row.lower - value, Bound::Lower)
+                } else {
+                    continue;
+                };
+                if excess > worst * row.norm {
+                    worst = excess / row.norm;
+                    set_aside = Some((i, side));
                 }
                 continue;
             }
@@ -150,7 +169,48 @@ impl ActiveSet {
                 violated = true;
             }
         }
-        Some(violated)
+        (violated, set_aside)
+    }
+
+    /// Brings set-aside row `i`, violated beyond `side`, into the working
+    /// set in exchange for a factored working row. Its signed normal is a
+    /// combination `s = Σ α_j g_j` of the factored signed working normals
+    /// (each held at `g_j·z = h_j`, feasible side `g_j·z < h_j`), so
+    /// relaxing row j lowers `s·z` by α_j per unit: the row with the
+    /// largest α_j‖g_j‖ > 0 leaves. Returns false when no α_j is positive:
+    /// no relaxation of this face can meet row i.
+    fn exchange_set_aside(&mut self, i: usize, side: Bound, columns: usize) -> bool {
+        let n = self.n;
+        let k = self.working.factored.min(self.working.hard.len());
+        let sign = if side == Bound::Upper { 1.0 } else { -1.0 };
+        let alpha = &mut self.face.lambda[..columns];
+        for (value, normal) in alpha.iter_mut().zip(&self.list.normals[i * n..i * n + columns]) {
+            *value = sign * normal;
+        }
+        for step in 0..k {
+            let tail = &self.working.factor[step * columns + step + 1..(step + 1) * columns];
+            dense::apply_reflector(tail, self.working.tau[step], &mut alpha[step..]);
+        }
+        dense::solve_upper(&self.working.factor, columns, k, &mut alpha[..k]);
+        let threshold = DEPENDENCE * self.list.normal_norms[i];
+        let mut leaving = None;
+        let mut largest = threshold;
+        for (position, (&value, &j)) in alpha[..k].iter().zip(&self.working.hard).enumerate() {
+            let effect = value * self.list.normal_norms[j];
+            if effect > largest {
+                largest = effect;
+                leaving = Some(position);
+            }
+        }
+        let Some(position) = leaving else {
+            return false;
+        };
+        let j = self.working.hard.remove(position);
+        self.list.state[j] = RowState::Free;
+        self.working.factored = self.working.factored.min(position);
+        self.list.state[i] = RowState::Active(side);
+        self.working.hard.push(i);
+        true
     }
 
     /// `z = Zᵀ (reference − base)`, or 0 without a reference.
