@@ -258,7 +258,10 @@ impl ActiveSet {
     /// The end of a method that reached its optimum: `x = base + Z z`, and
     /// `Optimal` unless round-off left x non-finite.
     fn finish_optimal(&mut self, space: &Space, iterations: u32) -> Outcome {
-        self.point_from_coordinates(space);
+        // Values fresh at x mean x is `base + Z z` for this z already.
+        if !self.values_at_x {
+            self.point_from_coordinates(space);
+        }
         if self.x.iter().all(|value| value.is_finite()) {
             Outcome {
                 status: Status::Optimal,
