@@ -38,7 +38,7 @@ impl Rotation<'_> {
     }
 
     /// `v ← Qᵀ v = H_{count−1} ⋯ H₀ v`.
-    fn apply_transpose(&self, v: &mut [f64]) {
+    pub(crate) fn apply_transpose(&self, v: &mut [f64]) {
         for step in 0..self.count {
             let end = self.ends[step];
             let tail = &self.factor[step * self.stride + step + 1..step * self.stride + end];
@@ -47,7 +47,7 @@ impl Rotation<'_> {
     }
 
     /// `v ← Q v = H₀ ⋯ H_{count−1} v`.
-    fn apply(&self, v: &mut [f64]) {
+    pub(crate) fn apply(&self, v: &mut [f64]) {
         for step in (0..self.count).rev() {
             let end = self.ends[step];
             let tail = &self.factor[step * self.stride + step + 1..step * self.stride + end];

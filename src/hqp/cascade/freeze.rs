@@ -10,7 +10,8 @@
 //! than rotating every row of Z by both sets of reflectors.
 
 use super::active_set_qps::BindingRows;
-use super::least_squares::{shrink_by_reflectors, LeastSquares};
+use super::least_squares::LeastSquares;
+use super::pivoted_qr::PivotedQr;
 use super::subspace::Subspace;
 use crate::hqp::basis::Rotation;
 use crate::hqp::dense;
@@ -18,17 +19,11 @@ use crate::hqp::dense;
 /// The QR of the binding normals and the blocks of the combined update.
 pub(crate) struct Freeze {
     n: usize,
-    /// The binding normals and then their pivoted QR, leading dimension n.
-    factor: Vec<f64>,
-    permutation: Vec<usize>,
-    tau: Vec<f64>,
-    ends: Vec<usize>,
-    norms: Vec<f64>,
-    /// Q_b₂, row-major, up to n × n.
-    null_space: Vec<f64>,
+    /// The binding normals (one column each) and then their pivoted QR;
+    /// its null-space block is Q_b₂.
+    qr: PivotedQr,
     /// `Q [0; Q_b₂]`, row-major, up to n × n.
     block: Vec<f64>,
-    scratch: Vec<f64>,
 }
 
 impl Freeze {
@@ -37,14 +32,8 @@ impl Freeze {
     pub(crate) fn new(n: usize) -> Self {
         Self {
             n,
-            factor: vec![0.0; n * n],
-            permutation: vec![0; n],
-            tau: vec![0.0; n],
-            ends: vec![0; n],
-            norms: vec![0.0; 2 * n],
-            null_space: vec![0.0; n * n],
+            qr: PivotedQr::new(n, n, n),
             block: vec![0.0; n * n],
-            scratch: vec![0.0; n],
         }
     }
 
@@ -69,7 +58,7 @@ impl Freeze {
         let level_reflectors = level.rotation();
         let width = binding.width;
         let kept = width - rank;
-        let reach = level_reflectors.reach() + self.reflectors(rank).reach();
+        let reach = level_reflectors.reach() + self.qr.rotation(rank).reach();
         let product = if subspace.basis_is_identity { subspace.n } else { subspace.n * subspace.freedom };
         let combined_cost = kept * reach + product * kept / 2;
         if combined_cost < subspace.n * reach {
@@ -78,14 +67,7 @@ impl Freeze {
             subspace.basis_is_identity = false;
         } else {
             level.shrink_basis(subspace);
-            let reflectors = Rotation {
-                factor: &self.factor,
-                stride: self.n,
-                tau: &self.tau,
-                ends: &self.ends,
-                count: rank,
-            };
-            shrink_by_reflectors(subspace, reflectors, &mut self.null_space, &mut self.scratch);
+            self.qr.shrink_basis(subspace, rank);
         }
         rank
     }
@@ -97,29 +79,9 @@ impl Freeze {
         let width = binding.width;
         let count = binding.rows.len();
         for j in 0..count {
-            self.factor[j * n..j * n + width].copy_from_slice(binding.normal(j));
+            self.qr.factor[j * n..j * n + width].copy_from_slice(binding.normal(j));
         }
-        dense::pivoted_qr(
-            &mut self.factor,
-            n,
-            width,
-            count,
-            threshold,
-            &mut self.permutation,
-            &mut self.tau,
-            &mut self.ends,
-            &mut self.norms,
-        )
-    }
-
-    fn reflectors(&self, count: usize) -> Rotation<'_> {
-        Rotation {
-            factor: &self.factor,
-            stride: self.n,
-            tau: &self.tau,
-            ends: &self.ends,
-            count,
-        }
+        self.qr.factorize(width, count, threshold)
     }
 
     /// `Q_level [0; Q_b₂]` into `block` (`(level rank + width) × kept`,
@@ -128,21 +90,22 @@ impl Freeze {
     fn combined_block(&mut self, level_reflectors: Rotation<'_>, rank: usize, width: usize) {
         let kept = width - rank;
         let level_rank = level_reflectors.count;
+        let qr = &mut self.qr;
         dense::null_space_of_reflectors(
-            &self.factor,
+            &qr.factor,
             self.n,
-            &self.tau,
-            &self.ends,
+            &qr.tau,
+            &qr.ends,
             rank,
             width,
-            &mut self.null_space,
-            &mut self.scratch,
+            &mut qr.null_space,
+            &mut qr.scratch,
         );
         let height = level_rank + width;
         let block = &mut self.block[..height * kept];
         block[..level_rank * kept].fill(0.0);
-        block[level_rank * kept..].copy_from_slice(&self.null_space[..width * kept]);
+        block[level_rank * kept..].copy_from_slice(&qr.null_space[..width * kept]);
         let Rotation { factor, stride, tau, ends, count } = level_reflectors;
-        dense::apply_reflectors_left(factor, stride, tau, ends, count, block, kept, &mut self.scratch);
+        dense::apply_reflectors_left(factor, stride, tau, ends, count, block, kept, &mut qr.scratch);
     }
 }

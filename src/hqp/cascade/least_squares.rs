@@ -5,6 +5,7 @@
 
 use nalgebra::DVector;
 
+use super::pivoted_qr::PivotedQr;
 use super::subspace::Subspace;
 use crate::hqp::basis::Rotation;
 use crate::hqp::{dense, HqpSettings, Level};
@@ -19,17 +20,10 @@ pub(crate) struct LeastSquares {
     listed: Vec<usize>,
     /// `b − A x₀` of every equality row, length `max_equality_rows`.
     residual: Vec<f64>,
-    /// `(A Z)ᵀ` of the listed rows and then its pivoted QR, leading
-    /// dimension n.
-    factor: Vec<f64>,
-    permutation: Vec<usize>,
-    tau: Vec<f64>,
-    /// Support of each reflector (see [`dense::pivoted_qr`]).
-    ends: Vec<usize>,
-    /// Scratch of the pivoted QR's column norms.
-    norms: Vec<f64>,
-    /// Q₂ of the last null-space update, row-major, up to n × n.
-    null_space: Vec<f64>,
+    /// `(A Z)ᵀ` of the listed rows (one column each) and then its pivoted
+    /// QR; its scratch (length max(n, `max_equality_rows`)) serves the
+    /// solve too.
+    qr: PivotedQr,
     /// QR of `R₁ᵀ` for rank-deficient least squares, leading dimension
     /// `max_equality_rows`.
     second_factor: Vec<f64>,
@@ -39,8 +33,6 @@ pub(crate) struct LeastSquares {
     permuted_target: Vec<f64>,
     /// Least-squares coordinates y, length n.
     coordinates: Vec<f64>,
-    /// Scratch of length max(n, `max_equality_rows`).
-    scratch: Vec<f64>,
     /// Rank and freedom of the last [`solve`](Self::solve).
     rank: usize,
     freedom: usize,
@@ -56,18 +48,12 @@ impl LeastSquares {
             max_equality_rows,
             listed: Vec::with_capacity(max_equality_rows),
             residual: vec![0.0; max_equality_rows],
-            factor: vec![0.0; n * max_equality_rows],
-            permutation: vec![0; max_equality_rows],
-            tau: vec![0.0; wide],
-            ends: vec![0; wide],
-            norms: vec![0.0; 2 * max_equality_rows],
-            null_space: vec![0.0; n * n],
+            qr: PivotedQr::new(n, max_equality_rows, wide),
             second_factor: vec![0.0; max_equality_rows * max_equality_rows],
             second_permutation: vec![0; max_equality_rows],
             second_tau: vec![0.0; max_equality_rows],
             permuted_target: vec![0.0; max_equality_rows],
             coordinates: vec![0.0; n],
-            scratch: vec![0.0; wide],
             rank: 0,
             freedom: 0,
         }
@@ -85,37 +71,23 @@ impl LeastSquares {
         settings: &HqpSettings,
         candidate: &mut DVector<f64>,
     ) -> usize {
-        let n = self.n;
         let freedom = subspace.freedom;
         let threshold = settings.rank_tolerance * self.list_rows(level);
         self.project(level, subspace);
         let rows = self.listed.len();
-        let rank = dense::pivoted_qr(
-            &mut self.factor,
-            n,
-            freedom,
-            rows,
-            threshold,
-            &mut self.permutation,
-            &mut self.tau,
-            &mut self.ends,
-            &mut self.norms,
-        );
+        let rank = self.qr.factorize(freedom, rows, threshold);
         self.rank = rank;
         self.freedom = freedom;
         for row in 0..rows {
-            self.permuted_target[row] = self.residual[self.listed[self.permutation[row]]];
+            self.permuted_target[row] = self.residual[self.listed[self.qr.permutation[row]]];
         }
         self.solve_coordinates(rows, rank);
         // The candidate x₀ + Z Q [y; 0], without rotating Z.
-        let rotated = &mut self.scratch[..freedom];
+        let (reflectors, scratch) = self.qr.rotation_and_scratch(rank);
+        let rotated = &mut scratch[..freedom];
         rotated.fill(0.0);
         rotated[..rank].copy_from_slice(&self.coordinates[..rank]);
-        for step in (0..rank).rev() {
-            let end = self.ends[step];
-            let tail = &self.factor[step * n + step + 1..step * n + end];
-            dense::apply_reflector(tail, self.tau[step], &mut rotated[step..end]);
-        }
+        reflectors.apply(rotated);
         candidate.copy_from(&subspace.point);
         subspace
             .basis
@@ -135,26 +107,13 @@ impl LeastSquares {
     /// basis (its leading `rank` columns span the row space of `A Z`, the
     /// rest its null space) without rotating the stored one.
     pub(crate) fn rotation(&self) -> Rotation<'_> {
-        Rotation {
-            factor: &self.factor,
-            stride: self.n,
-            tau: &self.tau,
-            ends: &self.ends,
-            count: self.rank,
-        }
+        self.qr.rotation(self.rank)
     }
 
     /// Z replaced by the null space of `A Z` after a level (see
-    /// [`shrink_by_reflectors`]).
+    /// [`PivotedQr::shrink_basis`]).
     pub(crate) fn shrink_basis(&mut self, subspace: &mut Subspace) {
-        let reflectors = Rotation {
-            factor: &self.factor,
-            stride: self.n,
-            tau: &self.tau,
-            ends: &self.ends,
-            count: self.rank,
-        };
-        shrink_by_reflectors(subspace, reflectors, &mut self.null_space, &mut self.scratch);
+        self.qr.shrink_basis(subspace, self.rank);
     }
 
     /// Lists the level's nonzero equality rows and returns the largest
@@ -165,7 +124,7 @@ impl LeastSquares {
     fn list_rows(&mut self, level: &Level) -> f64 {
         let rows = level.equality_rows();
         let matrix = level.equality_matrix.as_slice();
-        let norms = &mut self.scratch[..rows];
+        let norms = &mut self.qr.scratch[..rows];
         norms.fill(0.0);
         for column in matrix.chunks_exact(rows.max(1)).take(self.n) {
             for (norm, value) in norms.iter_mut().zip(column) {
@@ -211,14 +170,14 @@ impl LeastSquares {
             // Z = I (nothing solved yet): A Z is A, skip the product.
             for (j, &row) in self.listed.iter().enumerate() {
                 for column in 0..freedom {
-                    self.factor[column + j * n] = matrix[row + column * rows];
+                    self.qr.factor[column + j * n] = matrix[row + column * rows];
                 }
             }
         } else {
             subspace
                 .basis
                 .all()
-                .rows_times(matrix, rows, &self.listed, &mut self.factor, n);
+                .rows_times(matrix, rows, &self.listed, &mut self.qr.factor, n);
         }
     }
 
@@ -231,13 +190,13 @@ impl LeastSquares {
         let coordinates = &mut self.coordinates[..rank];
         if rank == rows {
             coordinates.copy_from_slice(&self.permuted_target[..rank]);
-            dense::solve_upper_transposed(&self.factor, n, rank, coordinates);
+            dense::solve_upper_transposed(&self.qr.factor, n, rank, coordinates);
         } else if rank > 0 {
             let stride = self.max_equality_rows;
             for column in 0..rank {
                 for row in 0..rows {
                     self.second_factor[row + column * stride] = if row >= column {
-                        self.factor[column + row * n]
+                        self.qr.factor[column + row * n]
                     } else {
                         0.0
                     };
@@ -253,7 +212,7 @@ impl LeastSquares {
                 &mut self.second_permutation,
                 &mut self.second_tau,
             );
-            let work = &mut self.scratch[..rows];
+            let work = &mut self.qr.scratch[..rows];
             work.copy_from_slice(&self.permuted_target[..rows]);
             for step in 0..rank {
                 let tail = &self.second_factor[step * stride + step + 1..step * stride + rows];
@@ -284,24 +243,17 @@ impl LeastSquares {
     /// u = Zᵀx₀, the coordinates are t = −(Qᵀu)[rank..] and the point is
     /// x₀ + Z Q [0; t]. Used after the last level, which needed no QP.
     pub(crate) fn minimum_norm_after_last(&mut self, subspace: &Subspace, candidate: &mut DVector<f64>) {
-        let (n, rank, freedom) = (self.n, self.rank, self.freedom);
+        let (rank, freedom) = (self.rank, self.freedom);
         let basis = subspace.basis.all();
-        let work = &mut self.scratch[..freedom];
+        let (reflectors, scratch) = self.qr.rotation_and_scratch(rank);
+        let work = &mut scratch[..freedom];
         basis.transpose_times(subspace.point.as_slice(), work);
-        for step in 0..rank {
-            let end = self.ends[step];
-            let tail = &self.factor[step * n + step + 1..step * n + end];
-            dense::apply_reflector(tail, self.tau[step], &mut work[step..end]);
-        }
+        reflectors.apply_transpose(work);
         work[..rank].fill(0.0);
         for value in &mut work[rank..] {
             *value = -*value;
         }
-        for step in (0..rank).rev() {
-            let end = self.ends[step];
-            let tail = &self.factor[step * n + step + 1..step * n + end];
-            dense::apply_reflector(tail, self.tau[step], &mut work[step..end]);
-        }
+        reflectors.apply(work);
         candidate.copy_from(&subspace.point);
         basis.add_combination(candidate.as_mut_slice(), work);
     }
@@ -330,7 +282,7 @@ impl LeastSquares {
             // ‖R₁ᵀ y − s‖ with R₁ᵀ lower triangular.
             for column in 0..rank {
                 for row in column..rank {
-                    matrix[row + column * rank] = self.factor[column + row * n];
+                    matrix[row + column * rank] = self.qr.factor[column + row * n];
                 }
             }
             target.copy_from_slice(&self.permuted_target[..rank]);
@@ -376,42 +328,11 @@ impl LeastSquares {
 
     /// The pivoted QR factor of `(A Z)ᵀ` (leading dimension n).
     pub(crate) fn factor(&self) -> &[f64] {
-        &self.factor
+        &self.qr.factor
     }
 
     /// `Πᵀ (b − A x₀)`.
     pub(crate) fn permuted_target(&self) -> &[f64] {
         &self.permuted_target
     }
-}
-
-/// `Z ← Z H₀ ⋯ H_{count−1}` without its leading `count` columns: the
-/// rotation of the rows of Z and the drop of those columns, or the product
-/// with the null-space block Q₂ of the reflectors when that costs fewer
-/// operations (many reflectors, few columns kept, or Z = I). `null_space`
-/// holds up to n × n entries, `scratch` n.
-pub(crate) fn shrink_by_reflectors(
-    subspace: &mut Subspace,
-    reflectors: Rotation<'_>,
-    null_space: &mut [f64],
-    scratch: &mut [f64],
-) {
-    let (n, rank, freedom) = (subspace.n, reflectors.count, subspace.freedom);
-    if rank == 0 {
-        return;
-    }
-    let kept = freedom - rank;
-    let reach = reflectors.reach();
-    let rotation_cost = n * reach;
-    let product = if subspace.basis_is_identity { n } else { n * freedom };
-    let null_space_cost = kept * reach + product * kept / 2;
-    let Rotation { factor, stride, tau, ends, .. } = reflectors;
-    if null_space_cost < rotation_cost {
-        dense::null_space_of_reflectors(factor, stride, tau, ends, rank, freedom, null_space, scratch);
-        subspace.multiply_null_space(null_space, rank);
-    } else {
-        subspace.basis.rotate(factor, stride, tau, ends, rank);
-        subspace.keep_null_space(rank);
-    }
-    subspace.basis_is_identity = false;
 }

@@ -8,6 +8,7 @@ mod active_set_qps;
 mod freeze;
 mod held;
 mod least_squares;
+mod pivoted_qr;
 mod subspace;
 
 use std::time::Instant;
