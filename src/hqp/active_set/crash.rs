@@ -187,11 +187,7 @@ impl ActiveSet {
         for (value, normal) in alpha.iter_mut().zip(&self.list.normals[i * n..i * n + columns]) {
             *value = sign * normal;
         }
-        for step in 0..k {
-            let tail = &self.working.factor[step * columns + step + 1..(step + 1) * columns];
-            dense::apply_reflector(tail, self.working.tau[step], &mut alpha[step..]);
-        }
-        dense::solve_upper(&self.working.factor, columns, k, &mut alpha[..k]);
+        self.working.coefficients(columns, k, alpha);
         let threshold = DEPENDENCE * self.list.normal_norms[i];
         let mut leaving = None;
         let mut largest = threshold;

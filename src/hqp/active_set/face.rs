@@ -39,6 +39,17 @@ impl WorkingSet {
         }
     }
 
+    /// `v[..k] ← R⁻¹ Q₁ᵀ v` for the first `k` factored working normals G
+    /// (the coefficients of v's part in their span, `v ≈ G c`); `v` has
+    /// `columns` entries and the rest of it is left as scratch.
+    pub(super) fn coefficients(&self, columns: usize, k: usize, v: &mut [f64]) {
+        for step in 0..k {
+            let tail = &self.factor[step * columns + step + 1..(step + 1) * columns];
+            dense::apply_reflector(tail, self.tau[step], &mut v[step..]);
+        }
+        dense::solve_upper(&self.factor, columns, k, &mut v[..k]);
+    }
+
     /// Empties the working set.
     pub(super) fn clear(&mut self) {
         self.hard.clear();

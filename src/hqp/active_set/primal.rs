@@ -264,11 +264,7 @@ impl ActiveSet {
         for (value, entry) in work.iter_mut().zip(gradient.iter()) {
             *value = -entry;
         }
-        for step in 0..k {
-            let tail = &self.working.factor[step * columns + step + 1..(step + 1) * columns];
-            dense::apply_reflector(tail, self.working.tau[step], &mut work[step..]);
-        }
-        dense::solve_upper(&self.working.factor, columns, k, &mut work[..k]);
+        self.working.coefficients(columns, k, work);
         for (value, &i) in work[..k].iter().zip(&self.working.hard) {
             scale = scale.max((value * self.list.normal_norms[i]).abs());
         }
