@@ -14,12 +14,11 @@ pub(crate) struct SparseRows {
     columns: Vec<usize>,
     values: Vec<f64>,
     /// Which entries of the last gathered matrix were nonzero, one bit per
-    /// entry (see [`find_pattern`](Self::find_pattern)).
+    /// entry (see [`find_pattern`](Self::find_pattern)); it describes
+    /// `lengths` and `columns` from the start (no nonzeros, no entries).
     pattern: Vec<u64>,
     /// The same for the matrix being gathered.
     new_pattern: Vec<u64>,
-    /// `pattern` describes `columns` and `lengths`.
-    pattern_valid: bool,
 }
 
 impl SparseRows {
@@ -33,7 +32,6 @@ impl SparseRows {
             values: vec![0.0; rows * n],
             pattern: vec![0; words * rows],
             new_pattern: vec![0; words * rows],
-            pattern_valid: false,
         }
     }
 
@@ -49,12 +47,11 @@ impl SparseRows {
             return;
         }
         self.find_pattern(matrix);
-        if self.pattern_valid && self.pattern == self.new_pattern {
+        if self.pattern == self.new_pattern {
             self.refill_values(matrix, norms);
         } else {
             self.gather_all(matrix, norms);
             std::mem::swap(&mut self.pattern, &mut self.new_pattern);
-            self.pattern_valid = true;
         }
     }
 
@@ -178,6 +175,17 @@ mod tests {
             assert_eq!(got_values, &values[..], "row {row}");
             assert_eq!(norms[row], norm, "row {row}");
         }
+    }
+
+    #[test]
+    fn an_all_zero_first_matrix_then_nonzeros() {
+        // The empty start matches an all-zero matrix: no stale entries.
+        let (rows, n) = (3, 5);
+        let mut matrix = DMatrix::zeros(rows, n);
+        let mut sparse = SparseRows::new(rows, n);
+        check(&mut sparse, &matrix);
+        matrix[(2, 4)] = -1.5;
+        check(&mut sparse, &matrix);
     }
 
     #[test]
