@@ -61,9 +61,9 @@ impl LeastSquares {
 
     /// Rank-revealing least squares of the level's equality rows in the
     /// freedom of `subspace`. Leaves the minimiser in `candidate` and keeps
-    /// the factor for a QP objective and for the basis update
-    /// ([`rotate_basis`](Self::rotate_basis) or
-    /// [`shrink_basis`](Self::shrink_basis)). Returns the numerical rank.
+    /// the factor for a QP objective, for the QPs' rotated basis
+    /// ([`rotation`](Self::rotation)) and for the basis update
+    /// ([`shrink_basis`](Self::shrink_basis)). Returns the numerical rank.
     pub(crate) fn solve(
         &mut self,
         level: &Level,
