@@ -159,3 +159,95 @@ fn lower_levels_never_change_higher_residuals() {
         }
     }
 }
+
+/// The lexicographic solution of equality levels, computed another way (an
+/// independent reference): each level's minimum-norm least squares in the
+/// null space N of the ones above by SVD, N shrunk to the eigenvectors of
+/// (A N)ᵀ(A N) with a zero eigenvalue (below 1e-12 of the largest), then
+/// the minimum-norm point of what is left.
+/// How far x is from the lexicographic optimum of equality levels, by an
+/// independent computation: with N the null space of the levels above
+/// (eigenvectors of (A N)ᵀ(A N) with an eigenvalue below 1e-18 of the
+/// largest, i.e. singular values below 1e-9), the largest of each level's
+/// projected gradient ‖Nᵀ Aᵀ (A x − b)‖ and of ‖Nᵀ x‖ for what is left
+/// (x is the minimum-norm optimum).
+fn lexicographic_violation(n: usize, levels: &[Level], x: &DVector<f64>) -> f64 {
+    use nalgebra::DMatrix;
+    let mut null_space = DMatrix::identity(n, n);
+    let mut worst: f64 = 0.0;
+    for level in levels {
+        let residual = &level.equality_matrix * x - &level.equality_target;
+        let gradient: DVector<f64> = null_space.transpose() * level.equality_matrix.transpose() * residual;
+        worst = worst.max(gradient.norm());
+        let projected = &level.equality_matrix * &null_space;
+        let eigen = (projected.transpose() * &projected).symmetric_eigen();
+        let largest = eigen.eigenvalues.amax();
+        let columns: Vec<DVector<f64>> = (0..eigen.eigenvalues.len())
+            .filter(|&j| eigen.eigenvalues[j] <= 1e-18 * largest)
+            .map(|j| eigen.eigenvectors.column(j).into_owned())
+            .collect();
+        if columns.is_empty() {
+            return worst;
+        }
+        null_space = &null_space * DMatrix::from_columns(&columns);
+    }
+    worst.max((null_space.transpose() * x).norm())
+}
+
+/// A robot-like first level over x = (v̇, f): `contact` rows over v̇ only,
+/// `dynamics` rows over all of x, `lifted` rows fixing single force
+/// components; lower levels over v̇ only, the last one a full-rank
+/// "posture" over v̇.
+fn robot_like_levels(random: &mut Lcg, accelerations: usize, forces: usize, lifted: usize) -> Vec<Level> {
+    let n = accelerations + forces;
+    let mut first = Level::new("hard", n, 4 + 2 + lifted, 0);
+    for row in 0..4 {
+        for column in 0..accelerations {
+            first.equality_matrix[(row, column)] = random.symmetric();
+        }
+        first.equality_target[row] = random.symmetric();
+    }
+    for row in 4..6 {
+        for column in 0..n {
+            first.equality_matrix[(row, column)] = random.symmetric();
+        }
+        first.equality_target[row] = random.symmetric();
+    }
+    for k in 0..lifted {
+        first.equality_matrix[(6 + k, accelerations + k)] = 1.0;
+    }
+    let mut levels = vec![first];
+    for (name, rows) in [("task", 3), ("posture", accelerations)] {
+        let mut level = Level::new(name, n, rows, 0);
+        for row in 0..rows {
+            for column in 0..accelerations {
+                level.equality_matrix[(row, column)] = random.symmetric();
+            }
+            level.equality_target[row] = random.symmetric();
+        }
+        levels.push(level);
+    }
+    levels
+}
+
+#[test]
+fn first_level_force_block_gives_the_lexicographic_optimum() {
+    // Forces that only the first level's dynamics rows (and the rows of a
+    // lifted sole) reach: the cascade starts from a basis that splits their
+    // null space off (the force block of the robot's hard level). Its
+    // answer must still be the lexicographic optimum (every optimality
+    // condition within 1e-9), with the lifted forces exactly zero.
+    for (seed, lifted) in (0..20u64).zip([0, 0, 3, 5].iter().cycle()) {
+        let mut random = Lcg(seed.wrapping_mul(104_729).wrapping_add(3));
+        let (accelerations, forces) = (10, 12);
+        let levels = robot_like_levels(&mut random, accelerations, forces, *lifted);
+        let n = accelerations + forces;
+        let mut hqp = HierarchicalQp::new(n, levels.clone(), HqpSettings::default()).expect("valid problem");
+        assert_eq!(hqp.solve(), HqpStatus::Solved, "seed {seed}");
+        let violation = lexicographic_violation(n, &levels, hqp.solution());
+        assert!(violation < 1e-9, "seed {seed}, {lifted} lifted: optimality off by {violation:e}");
+        for k in 0..*lifted {
+            assert_eq!(hqp.solution()[accelerations + k], 0.0, "seed {seed}: lifted force {k}");
+        }
+    }
+}
