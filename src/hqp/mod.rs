@@ -59,8 +59,7 @@
 //!    Each QP remembers its final working set (and the primal one its
 //!    answer) for the next solve: the dual method adds the remembered rows
 //!    first, the primal one jumps to the optimum of the remembered face near
-//!    the previous answer (the crash of `active_set`; for the last level,
-//!    near the previous solution, see `WarmStart::reference`). If an active-set solve
+//!    the previous answer (the crash of `active_set`). If an active-set solve
 //!    fails (iteration limit, numerical trouble) or its answer does not pass
 //!    the same row check as a Clarabel answer, that QP is solved by Clarabel
 //!    instead (`QpSolver::ClarabelFallback` in the report);
@@ -335,10 +334,8 @@ impl HierarchicalQp {
         self.solution.copy_from(self.cascade.point());
         if hard_failed || !self.solution.iter().all(|value| value.is_finite()) {
             self.solution.fill(0.0);
-            self.cascade.remember_solution(None);
             return HqpStatus::HardFailed;
         }
-        self.cascade.remember_solution(Some(&self.solution));
         if hard_infeasible {
             HqpStatus::HardInfeasible
         } else if let Some(level) = first_failed_level {

@@ -45,9 +45,6 @@ pub(crate) struct WarmStart {
     points: Vec<DVector<f64>>,
     /// Per context: whether `points` holds an answer.
     has_point: Vec<bool>,
-    /// The last solve's solution (length n), if it gave one.
-    solution: DVector<f64>,
-    has_solution: bool,
 }
 
 impl WarmStart {
@@ -66,8 +63,6 @@ impl WarmStart {
                 .collect(),
             points: (0..contexts).map(|_| DVector::zeros(n)).collect(),
             has_point: vec![false; contexts],
-            solution: DVector::zeros(n),
-            has_solution: false,
         }
     }
 
@@ -117,31 +112,6 @@ impl WarmStart {
     pub(crate) fn remember_point(&mut self, context: usize, x: &DVector<f64>) {
         self.points[context].copy_from(x);
         self.has_point[context] = true;
-    }
-
-    /// Where the primal QP of level `context` of `levels` looks for its
-    /// first point: near its own last answer; for the last level, near the
-    /// last solve's solution. The last level's answer matters to the final
-    /// one only through its optimal set, of which the solution (the
-    /// minimum-norm point) was a point; unlike the level's own answer, it
-    /// does not wander from tick to tick in the directions the level's
-    /// objective ignores (the internal contact forces), so fewer rows bind
-    /// near it.
-    pub(crate) fn reference(&self, context: usize, levels: usize) -> Option<&[f64]> {
-        if context + 1 == levels && self.has_solution {
-            Some(self.solution.as_slice())
-        } else {
-            self.point(context)
-        }
-    }
-
-    /// Stores the solve's solution, or forgets the last one (`None`: the
-    /// solve gave none).
-    pub(crate) fn remember_solution(&mut self, x: Option<&DVector<f64>>) {
-        self.has_solution = x.is_some();
-        if let Some(x) = x {
-            self.solution.copy_from(x);
-        }
     }
 }
 

@@ -195,7 +195,7 @@ impl ActiveSetQps {
             basis: problem.basis(0, columns),
             columns,
             base: problem.subspace.point.as_slice(),
-            reference: memory.reference(problem.index, problem.levels.len()),
+            reference: memory.point(problem.index),
         };
         let outcome = self.solver.solve_least_squares(&space, &limits);
         let verified = outcome.status == Status::Optimal && self.solver.verify(&space);

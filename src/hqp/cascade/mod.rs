@@ -186,12 +186,6 @@ impl Cascade {
         }
     }
 
-    /// Keeps the solve's solution for the next solve's warm start (see
-    /// [`WarmStart::reference`]); `None` when it gave none.
-    pub(crate) fn remember_solution(&mut self, x: Option<&DVector<f64>>) {
-        self.memory.remember_solution(x);
-    }
-
     /// x₀: after the last level (and the final one), the solution.
     pub(crate) fn point(&self) -> &DVector<f64> {
         &self.state.subspace.point
