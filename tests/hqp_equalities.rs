@@ -231,12 +231,12 @@ fn robot_like_levels(random: &mut Lcg, accelerations: usize, forces: usize, lift
 }
 
 #[test]
-fn first_level_force_block_gives_the_lexicographic_optimum() {
-    // Forces that only the first level's dynamics rows (and the rows of a
-    // lifted sole) reach: the cascade starts from a basis that splits their
-    // null space off (the force block of the robot's hard level). Its
-    // answer must still be the lexicographic optimum (every optimality
-    // condition within 1e-9), with the lifted forces exactly zero.
+fn robot_like_levels_give_the_lexicographic_optimum() {
+    // The robot's structure: forces that only the first level's dynamics
+    // rows (and the rows of a lifted sole) reach, lower levels over v̇
+    // only, the last one rank-deficient in what is left. The cascade's
+    // answer must be the lexicographic optimum (every optimality condition
+    // within 1e-9), with the lifted forces exactly zero.
     for (seed, lifted) in (0..20u64).zip([0, 0, 3, 5].iter().cycle()) {
         let mut random = Lcg(seed.wrapping_mul(104_729).wrapping_add(3));
         let (accelerations, forces) = (10, 12);

@@ -351,52 +351,6 @@ impl Basis {
         self.offset += rank;
     }
 
-    /// Row i of Z (its `freedom` columns).
-    pub(crate) fn row(&self, i: usize) -> &[f64] {
-        &self.data[i * self.n + self.offset..(i + 1) * self.n]
-    }
-
-    /// Rows and columns `start..n` of the identity replaced by the
-    /// `(n − start)²` row-major block `block`.
-    pub(crate) fn write_trailing_block(&mut self, start: usize, block: &[f64]) {
-        debug_assert_eq!(self.offset, 0);
-        let (n, width) = (self.n, self.n - start);
-        for (k, block_row) in block.chunks_exact(width).take(width).enumerate() {
-            let row = (start + k) * n;
-            self.data[row + start..row + n].copy_from_slice(block_row);
-        }
-    }
-
-    /// `Z ← Z [Q₂ 0; 0 I]` for Z = blockdiag(I_start, [U₁ U₂]) (U₁ of
-    /// `reached` columns), without its leading `rank` columns: rows
-    /// `..start` of the new basis are `[Q₂ᵢ 0]`, the others
-    /// `[U₁ᵢ Q₂[start.., :] U₂ᵢ]`. `q2` is the `(start + reached) ×
-    /// (start + reached − rank)` row-major null-space block.
-    pub(crate) fn multiply_split_null_space(&mut self, q2: &[f64], rank: usize, start: usize, reached: usize) {
-        debug_assert_eq!(self.offset, 0);
-        let n = self.n;
-        let seen = start + reached;
-        let kept = seen - rank;
-        for i in 0..start {
-            let row = &mut self.data[i * n + rank..(i + 1) * n];
-            row[..kept].copy_from_slice(&q2[i * kept..(i + 1) * kept]);
-            row[kept..].fill(0.0);
-        }
-        let scratch = &mut self.row[..kept];
-        for i in start..n {
-            let row = &mut self.data[i * n..(i + 1) * n];
-            scratch.fill(0.0);
-            for (k, &value) in row[start..seen].iter().enumerate() {
-                if value != 0.0 {
-                    let q2_row = start + k;
-                    dense::axpy(value, &q2[q2_row * kept..(q2_row + 1) * kept], scratch);
-                }
-            }
-            row[rank..seen].copy_from_slice(scratch);
-        }
-        self.offset += rank;
-    }
-
     /// Z without its leading `rank` columns.
     pub(crate) fn keep_null_space(&mut self, rank: usize) {
         self.offset += rank;

@@ -15,14 +15,6 @@
 //! The cascade keeps `x = x₀ + Z z` with Z an orthonormal basis of the
 //! freedom left by the equalities solved so far (Z = I at the start):
 //!
-//! 0. When trailing columns of x are reached by no lower level's equality
-//!    row and by only a few rows of the first level (the robot's contact
-//!    forces: only the floating-base dynamics reach them), Z starts as
-//!    blockdiag(I, U) instead, U = [U₁ U₂] from the QR of those rows'
-//!    trailing block: U₂ spans a null space of the first level known in
-//!    advance. Its columns come last and every level whose rows end before
-//!    the block leaves them alone (they are exactly zero where its rows
-//!    reach), so its QR and basis rotation skip them (see `cascade::split`).
 //! 1. The level's nonzero equality rows are projected (`A Z`, `b − A x₀`)
 //!    and solved as a rank-revealing least-squares problem (column-pivoted
 //!    Householder QR of `(A Z)ᵀ`, rank relative to `rank_tolerance` times
@@ -295,7 +287,7 @@ impl HierarchicalQp {
             };
         }
 
-        self.cascade.reset(&self.levels, &self.settings);
+        self.cascade.reset(&self.levels);
         let mut hard_failed = false;
         let mut first_failed_level = None;
         let mut inaccurate = false;

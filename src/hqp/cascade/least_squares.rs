@@ -6,7 +6,6 @@
 use nalgebra::DVector;
 
 use super::pivoted_qr::PivotedQr;
-use super::split;
 use super::subspace::Subspace;
 use crate::hqp::basis::Rotation;
 use crate::hqp::{dense, HqpSettings, Level};
@@ -174,8 +173,6 @@ impl LeastSquares {
                     self.qr.factor[column + j * n] = matrix[row + column * rows];
                 }
             }
-        } else if let Some(split) = subspace.split {
-            split::project_rows(matrix, rows, &self.listed, subspace, split, &mut self.qr.factor);
         } else {
             subspace
                 .basis

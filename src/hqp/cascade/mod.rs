@@ -9,7 +9,6 @@ mod freeze;
 mod held;
 mod least_squares;
 mod pivoted_qr;
-mod split;
 mod subspace;
 
 use std::time::Instant;
@@ -20,7 +19,6 @@ use self::active_set_qps::{ActiveSetQps, PrimalObjective};
 use self::freeze::Freeze;
 pub(crate) use self::held::{is_active, row_tolerance, HeldRows};
 use self::least_squares::LeastSquares;
-use self::split::TrailingSplit;
 use self::subspace::Subspace;
 use super::active_set::Status;
 use super::basis::BasisBlock;
@@ -144,7 +142,6 @@ pub(crate) struct Cascade {
     pub(crate) use_clarabel: bool,
     memory: WarmStart,
     freeze: Freeze,
-    split: TrailingSplit,
     /// A QP's answer, length n.
     trial: DVector<f64>,
     /// Row values, length max(n, all row counts).
@@ -179,7 +176,6 @@ impl Cascade {
             use_clarabel: false,
             memory: WarmStart::new(n, shapes),
             freeze: Freeze::new(n),
-            split: TrailingSplit::new(n, shapes.first().map_or(0, |shape| shape.equality_rows)),
             trial: DVector::zeros(n),
             values: vec![0.0; values_length],
             deferred_rank: 0,
@@ -191,12 +187,10 @@ impl Cascade {
         &self.state.subspace.point
     }
 
-    /// Starts a solve: x₀ = 0, Z = I (or the first level's split, see
-    /// [`split`]), nothing held.
-    pub(crate) fn reset(&mut self, levels: &[Level], settings: &HqpSettings) {
+    /// Starts a solve: x₀ = 0, Z = I, nothing held.
+    pub(crate) fn reset(&mut self, levels: &[Level]) {
         self.deferred_rank = 0;
         self.state.subspace.reset();
-        self.split.prepare(levels, settings.rank_tolerance, &mut self.state.subspace);
         self.state.held.reset(levels);
     }
 
@@ -283,8 +277,6 @@ impl Cascade {
             }
         }
         let state = &mut self.state;
-        // The split describes Z for the first level's rows only.
-        state.subspace.split = None;
         let (slack_norm, met) = state.held.hold(
             level,
             index,

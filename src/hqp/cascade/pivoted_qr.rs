@@ -101,15 +101,6 @@ fn shrink_by_reflectors(
     if rank == 0 {
         return;
     }
-    if let Some(split) = subspace.split {
-        // Z = blockdiag(I, U): the reflectors end at `start + reached`.
-        let Rotation { factor, stride, tau, ends, .. } = reflectors;
-        let seen = split.start + split.reached;
-        debug_assert!(ends[..rank].iter().all(|&end| end <= seen));
-        dense::null_space_of_reflectors(factor, stride, tau, ends, rank, seen, null_space, scratch);
-        subspace.multiply_split_null_space(null_space, rank);
-        return;
-    }
     let kept = freedom - rank;
     let reach = reflectors.reach();
     let rotation_cost = n * reach;
