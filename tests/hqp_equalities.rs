@@ -160,11 +160,6 @@ fn lower_levels_never_change_higher_residuals() {
     }
 }
 
-/// The lexicographic solution of equality levels, computed another way (an
-/// independent reference): each level's minimum-norm least squares in the
-/// null space N of the ones above by SVD, N shrunk to the eigenvectors of
-/// (A N)ᵀ(A N) with a zero eigenvalue (below 1e-12 of the largest), then
-/// the minimum-norm point of what is left.
 /// How far x is from the lexicographic optimum of equality levels, by an
 /// independent computation: with N the null space of the levels above
 /// (eigenvectors of (A N)ᵀ(A N) with an eigenvalue below 1e-18 of the
@@ -194,37 +189,33 @@ fn lexicographic_violation(n: usize, levels: &[Level], x: &DVector<f64>) -> f64 
     worst.max((null_space.transpose() * x).norm())
 }
 
-/// A robot-like first level over x = (v̇, f): `contact` rows over v̇ only,
-/// `dynamics` rows over all of x, `lifted` rows fixing single force
-/// components; lower levels over v̇ only, the last one a full-rank
-/// "posture" over v̇.
+/// Random entries in columns `..columns` of rows `rows` of the level's
+/// equality matrix, and random targets (row by row, the entries first).
+fn fill_random_rows(level: &mut Level, random: &mut Lcg, rows: std::ops::Range<usize>, columns: usize) {
+    for row in rows {
+        for column in 0..columns {
+            level.equality_matrix[(row, column)] = random.symmetric();
+        }
+        level.equality_target[row] = random.symmetric();
+    }
+}
+
+/// A robot-like first level over x = (v̇, f): 4 contact rows over v̇ only,
+/// 2 dynamics rows over all of x, `lifted` rows fixing single force
+/// components; then a 3-row task and a posture with a row per v̇, both over
+/// v̇ only (the posture has more rows than the freedom left to it).
 fn robot_like_levels(random: &mut Lcg, accelerations: usize, forces: usize, lifted: usize) -> Vec<Level> {
     let n = accelerations + forces;
     let mut first = Level::new("hard", n, 4 + 2 + lifted, 0);
-    for row in 0..4 {
-        for column in 0..accelerations {
-            first.equality_matrix[(row, column)] = random.symmetric();
-        }
-        first.equality_target[row] = random.symmetric();
-    }
-    for row in 4..6 {
-        for column in 0..n {
-            first.equality_matrix[(row, column)] = random.symmetric();
-        }
-        first.equality_target[row] = random.symmetric();
-    }
+    fill_random_rows(&mut first, random, 0..4, accelerations);
+    fill_random_rows(&mut first, random, 4..6, n);
     for k in 0..lifted {
         first.equality_matrix[(6 + k, accelerations + k)] = 1.0;
     }
     let mut levels = vec![first];
     for (name, rows) in [("task", 3), ("posture", accelerations)] {
         let mut level = Level::new(name, n, rows, 0);
-        for row in 0..rows {
-            for column in 0..accelerations {
-                level.equality_matrix[(row, column)] = random.symmetric();
-            }
-            level.equality_target[row] = random.symmetric();
-        }
+        fill_random_rows(&mut level, random, 0..rows, accelerations);
         levels.push(level);
     }
     levels
