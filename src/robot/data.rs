@@ -178,9 +178,9 @@ impl RobotData {
     fn update_com_motion(&mut self) {
         let nv = self.velocity.len();
         let mass = self.robot.mass;
-        for row in 0..3 {
-            for column in 0..nv {
-                self.com_jacobian[(row, column)] = self.mass_rowmajor[row * nv + column] / mass;
+        for (column, entries) in self.com_jacobian.as_mut_slice().chunks_exact_mut(3).enumerate() {
+            for (row, entry) in entries.iter_mut().enumerate() {
+                *entry = self.mass_rowmajor[row * nv + column] / mass;
             }
         }
         self.com_jacobian.mul_to(&self.velocity, &mut self.com_velocity);
@@ -192,11 +192,15 @@ impl RobotData {
     }
 }
 
-/// Copies a 3 × nv row-major block into rows `first..first+3` of `out`.
+/// Copies a 3 × nv row-major block into rows `first..first+3` of `out`
+/// (column-major: one column's three entries at a time).
 fn copy_rows(rowmajor: &[f64], nv: usize, out: &mut DMatrix<f64>, first: usize) {
-    for r in 0..3 {
-        for c in 0..nv {
-            out[(first + r, c)] = rowmajor[r * nv + c];
-        }
+    let rows = out.nrows();
+    let (top, middle, bottom) = (&rowmajor[..nv], &rowmajor[nv..2 * nv], &rowmajor[2 * nv..3 * nv]);
+    for (c, column) in out.as_mut_slice().chunks_exact_mut(rows).enumerate().take(nv) {
+        let block = &mut column[first..first + 3];
+        block[0] = top[c];
+        block[1] = middle[c];
+        block[2] = bottom[c];
     }
 }
