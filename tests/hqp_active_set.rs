@@ -560,3 +560,56 @@ fn infeasible_levels_use_the_elastic_problem() {
         check_elastic(shape.n, &levels, &label, 0, 0.1, "hard level", 1e-5);
     }
 }
+
+#[test]
+fn a_last_level_blind_to_some_directions_keeps_its_optimum_over_warm_solves() {
+    // The last level asks for x₀ = x₁ = 2 and sees nothing else; the hard
+    // rows cut that off (x₀ + x₁ ≤ 1, x₁ + x₃ ≤ e) and bound the directions
+    // it ignores with bounds that move from solve to solve. Its QP answers
+    // are warm started and then moved inside the rows that do not bind;
+    // every solve must still give the lexicographic optimum Clarabel gives
+    // (the final level makes x unique), with no fallback.
+    let n = 6;
+    let settings = tight_settings();
+    let e = |v: &[(usize, f64)]| {
+        let mut row = vec![0.0; n];
+        for &(column, value) in v {
+            row[column] = value;
+        }
+        row
+    };
+    let mut warm: Option<HierarchicalQp> = None;
+    let mut qp_solves = 0;
+    for tick in 0..40 {
+        let phase = 0.3 * tick as f64;
+        let (c, d, limit) = (0.5 + 0.4 * phase.sin(), 0.2 * phase.cos(), 0.6 + 0.3 * (0.7 * phase).sin());
+        let rows = [
+            (e(&[(0, 1.0), (1, 1.0)]), -INFINITY, 1.0),
+            (e(&[(1, 1.0), (3, 1.0)]), -INFINITY, limit),
+            (e(&[(2, 1.0)]), c, 3.0),
+            (e(&[(3, 1.0), (4, -1.0)]), d, INFINITY),
+            (e(&[(3, 1.0), (4, 1.0)]), -4.0, 4.0),
+            (e(&[(5, 1.0), (2, 0.5)]), -1.0, 1.0 + c),
+        ];
+        let inequalities: Vec<(&[f64], f64, f64)> = rows.iter().map(|(r, l, u)| (r.as_slice(), *l, *u)).collect();
+        let hard = level("hard", n, &[], &inequalities);
+        let (x0, x1) = (e(&[(0, 1.0)]), e(&[(1, 1.0)]));
+        let task = level("task", n, &[(&x0, 2.0), (&x1, 2.0)], &[]);
+        let levels = vec![hard, task];
+        let solver = warm.get_or_insert_with(|| HierarchicalQp::new(n, levels.clone(), settings.clone()).expect("valid"));
+        for (index, level) in levels.iter().enumerate() {
+            *solver.level_mut(index) = level.clone();
+        }
+        assert_eq!(solver.solve(), HqpStatus::Solved, "tick {tick}");
+        let label = format!("tick {tick}");
+        assert_no_fallback(solver, &label);
+        if solver.reports()[1].method == LevelMethod::QuadraticProgram {
+            qp_solves += 1;
+        }
+        let mut clarabel = HierarchicalQp::new(n, levels.clone(), settings.clone()).expect("valid");
+        clarabel.set_use_clarabel(true);
+        clarabel.solve();
+        assert_same(solver, &clarabel, &levels, 1e-6, &label);
+    }
+    assert!(qp_solves >= 30, "the last level needed a QP in {qp_solves} of 40 solves");
+}

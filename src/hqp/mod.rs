@@ -48,6 +48,12 @@
 //!    of the level's optimal set would do: the set, not the point, is what
 //!    the lower levels see). Rows enter only when they matter: the dual
 //!    method adds violated rows, the primal one rows that block a step.
+//!    After the last level's least-squares QP, its answer moves, in the
+//!    directions neither its objective nor its binding rows see, halfway
+//!    from the working rows that do not bind to the nearest bound ahead,
+//!    and those rows leave the working set (`active_set::centre`): the
+//!    same optimum, but the components the objective ignores no longer
+//!    collect rows from tick to tick.
 //!    Each QP remembers its final working set (and the primal one its
 //!    answer) for the next solve: the dual method adds the remembered rows
 //!    first, the primal one jumps to the optimum of the remembered face near

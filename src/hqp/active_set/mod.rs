@@ -33,6 +33,7 @@
 //!
 //! All buffers are sized at construction; nothing here allocates.
 
+mod centre;
 mod crash;
 mod dual;
 mod face;
@@ -43,6 +44,7 @@ mod rows;
 pub(crate) use self::row_state::{Bound, Role, RowHint};
 pub(crate) use self::rows::Row;
 
+use self::centre::CentreWork;
 use self::dual::DualFactors;
 use self::face::{FaceWork, WorkingSet};
 use self::primal::Objective;
@@ -69,6 +71,10 @@ pub(crate) struct Space<'a> {
     /// The previous solution of the same QP (length n), if any: the primal
     /// warm start looks for its first point near it.
     pub(crate) reference: Option<&'a [f64]>,
+    /// After the primal method's optimum, move the components its
+    /// objective ignores inside the working rows that do not bind (see
+    /// the `centre` module).
+    pub(crate) centre: bool,
 }
 
 /// How a solve ended.
@@ -128,6 +134,8 @@ pub(crate) struct ActiveSet {
     values_at_x: bool,
     /// Scratch of the primal method's face solves and multipliers.
     face: FaceWork,
+    /// Scratch of the step that centres the primal method's answer.
+    centre: CentreWork,
 }
 
 impl ActiveSet {
@@ -155,6 +163,7 @@ impl ActiveSet {
             working: WorkingSet::new(n, total_rows, wide),
             face: FaceWork::new(n, stacked_rows, wide),
             values_at_x: false,
+            centre: CentreWork::new(n, max_objective_rows, total_rows),
         }
     }
 

@@ -102,6 +102,9 @@ impl ActiveSet {
                 Some(position) => self.release(position, k),
             }
         }
+        if space.centre {
+            self.centre(space, k);
+        }
         self.finish_optimal(space, iterations)
     }
 
@@ -298,6 +301,17 @@ impl ActiveSet {
     /// are round-off.
     pub(crate) fn binding_rows(&self, columns: usize) -> impl Iterator<Item = usize> + '_ {
         let k = self.working.factored.min(self.working.hard.len());
+        let threshold = self.binding_threshold(columns);
+        self.working.hard[..k]
+            .iter()
+            .zip(&self.face.lambda[..k])
+            .filter(move |&(&i, &lambda)| threshold > 0.0 && lambda * self.list.normal_norms[i] > threshold)
+            .map(|(&i, _)| i)
+    }
+
+    /// The multiplier (times the row's norm) above which a working row
+    /// binds, see [`binding_rows`](Self::binding_rows).
+    pub(super) fn binding_threshold(&self, columns: usize) -> f64 {
         let rows = self.objective.rows;
         let matrix = &self.objective.matrix[..rows * columns];
         let target = &self.objective.target[..rows];
@@ -305,12 +319,7 @@ impl ActiveSet {
         let matrix_norm = dense::dot(matrix, matrix).sqrt();
         let terms = matrix_norm * (dense::dot(target, target).sqrt() + matrix_norm * dense::dot(z, z).sqrt());
         let scale = (self.face.multiplier_tolerance / MULTIPLIER).max(terms);
-        let threshold = BINDING * scale;
-        self.working.hard[..k]
-            .iter()
-            .zip(&self.face.lambda[..k])
-            .filter(move |&(&i, &lambda)| threshold > 0.0 && lambda * self.list.normal_norms[i] > threshold)
-            .map(|(&i, _)| i)
+        BINDING * scale
     }
 
     /// Releases every hard working row whose multiplier, as the last

@@ -140,6 +140,7 @@ impl ActiveSetQps {
             columns,
             base: problem.candidate.as_slice(),
             reference: None,
+            centre: false,
         };
         let outcome = self.solver.solve_proximal(&space, &limits);
         if outcome.status != Status::Optimal {
@@ -196,6 +197,8 @@ impl ActiveSetQps {
             columns,
             base: problem.subspace.point.as_slice(),
             reference: memory.point(problem.index),
+            centre: matches!(objective, PrimalObjective::Level { .. })
+                && problem.index + 1 == problem.levels.len(),
         };
         let outcome = self.solver.solve_least_squares(&space, &limits);
         let verified = outcome.status == Status::Optimal && self.solver.verify(&space);
