@@ -27,7 +27,10 @@
 //! 2. If the least-squares point satisfies every held inequality and the
 //!    level's own inequalities, it is the level optimum: no QP is solved.
 //! 3. Otherwise a QP is solved: for an equality-only level, the
-//!    least-squares objective under the held inequalities; for a level
+//!    least-squares objective under the held inequalities (first, when the
+//!    level's last least-squares QP bound no held row, the feasibility QP
+//!    below: a point of the least-squares optimal set that meets every
+//!    held row is an optimum); for a level
 //!    with inequalities, first a feasibility QP (closest point to the
 //!    least-squares point inside the least-squares-optimal set that meets
 //!    all inequalities: if it exists the slack is zero), and only if that is

@@ -149,6 +149,10 @@ pub(crate) struct Cascade {
     /// The last level needed no QP and its basis update was left for the
     /// final level, which may not need it (its rank; 0 when none is left).
     deferred_rank: usize,
+    /// Per level without inequality rows: its last least-squares QP bound
+    /// no held row, so its least-squares optimal set met them all, and the
+    /// feasibility QP is tried first (see `solve_level_qps`).
+    feasibility_first: Vec<bool>,
 }
 
 impl Cascade {
@@ -179,6 +183,7 @@ impl Cascade {
             trial: DVector::zeros(n),
             values: vec![0.0; values_length],
             deferred_rank: 0,
+            feasibility_first: vec![true; shapes.len()],
         }
     }
 
@@ -346,8 +351,24 @@ impl Cascade {
             .listed_levels(own);
         self.clarabel.recall(&self.memory, index, last);
         if own == OwnRows::Skip {
+            // If some point of the least-squares optimal set meets every
+            // held row, the closest one is an optimum, found by the dual
+            // method from the least-squares point; the last tick says
+            // whether that is likely (a primal answer that bound no row
+            // lay in that set).
+            let try_feasibility = !self.use_clarabel
+                && self.state.subspace.freedom > rank
+                && self.feasibility_first[index];
+            if try_feasibility {
+                let status = self.proximal_stage(levels, index, rank, settings, stats);
+                if status.is_usable() {
+                    return (status, true);
+                }
+            }
             let status =
                 self.least_squares_stage(levels, index, rank, OwnRows::Skip, settings, stats);
+            self.feasibility_first[index] =
+                status.is_usable() && self.active_set.binding().rows.is_empty();
             return (status, status.is_usable());
         }
         // Zero slack is possible only inside the least-squares optimal set;
