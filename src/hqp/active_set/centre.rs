@@ -28,7 +28,8 @@ const INWARD: f64 = 1e-9;
 
 /// Scratch of [`ActiveSet::centre`], sized at construction.
 pub(super) struct CentreWork {
-    /// The stacked rows' transposes (n × up to `rows`), column-major.
+    /// The stacked unit rows (objective rows, then kept normals), one
+    /// column of length n each, up to `objective_rows + total_rows`.
     factor: Vec<f64>,
     tau: Vec<f64>,
     permutation: Vec<usize>,

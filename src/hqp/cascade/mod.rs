@@ -149,9 +149,10 @@ pub(crate) struct Cascade {
     /// The last level needed no QP and its basis update was left for the
     /// final level, which may not need it (its rank; 0 when none is left).
     deferred_rank: usize,
-    /// Per level without inequality rows: its last least-squares QP bound
-    /// no held row, so its least-squares optimal set met them all, and the
-    /// feasibility QP is tried first (see `solve_level_qps`).
+    /// Per level without inequality rows: whether its last least-squares
+    /// QP bound no held row (its answer lay in its least-squares optimal
+    /// set), which makes the feasibility QP worth trying first (see
+    /// `solve_level_qps`).
     feasibility_first: Vec<bool>,
 }
 
