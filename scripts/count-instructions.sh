@@ -4,8 +4,10 @@
 # not move with the load of a shared machine, where wall-clock medians of
 # one binary can differ by half between runs. Use it to compare two builds
 # (same program, other code); the time a tick takes is still what
-# `cargo bench` reports. Each run takes about 40 times its native time
-# (the cp-step reach about two minutes).
+# `cargo bench` reports. callgrind counts a `rep` fill or copy (glibc's
+# memset and memcpy of large blocks) once per byte, so zeroing weighs more
+# in these counts than in time. Each run takes about 40 times its native
+# time (the cp-step reach about two minutes).
 #
 #   bash scripts/count-instructions.sh [standing] [reaching] [cp-step]
 #
