@@ -91,6 +91,21 @@ pub struct HardConstraints {
     corner_jacobians: Vec<DMatrix<f64>>,
     /// World position of each corner, m.
     pub corner_positions: [Vector3<f64>; SOLES * CORNERS],
+    /// The contact set of the last fill: a fill for the same set writes the
+    /// same entries, so the level is cleared only when the set changes.
+    filled_for: Option<[bool; SOLES]>,
+    /// `M v̇ + b − Σ J_kᵀ f_k` at the last recovered solution (nv).
+    generalized_forces: Vec<f64>,
+}
+
+/// What the recovery of τ from a solution found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TorqueRecovery {
+    /// The largest amount any torque had to be clamped by, N·m.
+    pub clamped: f64,
+    /// Residual of the whole dynamics (1) with the clamped torques:
+    /// max |M v̇ + b − Sᵀτ − Σ J_kᵀ f_k|, N or N·m.
+    pub residual: f64,
 }
 
 impl HardConstraints {
@@ -101,6 +116,8 @@ impl HardConstraints {
             nv,
             corner_jacobians: (0..SOLES * CORNERS).map(|_| DMatrix::zeros(3, nv)).collect(),
             corner_positions: [Vector3::zeros(); SOLES * CORNERS],
+            filled_for: None,
+            generalized_forces: vec![0.0; nv],
         }
     }
 
@@ -132,11 +149,8 @@ impl HardConstraints {
                 let local = robot.soles[s].corners[c];
                 let offset = frame.rotation * Vector3::new(local.x, local.y, 0.0);
                 self.corner_positions[k] = frame.position + offset;
-                // A point fixed to the sole: J_p = J_v − [r]× J_ω.
                 let skew = Matrix3::new(0.0, -offset.z, offset.y, offset.z, 0.0, -offset.x, -offset.y, offset.x, 0.0);
-                let jacobian = &mut self.corner_jacobians[k];
-                jacobian.copy_from(&frame.jacobian.rows(0, 3));
-                jacobian.gemm(-1.0, &skew, &frame.jacobian.rows(3, 3), 1.0);
+                point_jacobian(frame.jacobian.as_slice(), &skew, self.corner_jacobians[k].as_mut_slice());
             }
         }
     }
@@ -144,9 +158,14 @@ impl HardConstraints {
     /// Overwrites the hard level for the given contact set. Equality rows:
     /// 6 free-flyer rows, then per sole 6 contact rows and 12 zero-force
     /// rows; inequality rows: 5 per corner, then one torque row and one
-    /// joint-limit row per actuated joint.
-    pub fn fill(&self, robot: &Robot, model: &RobotData, qpos: &[f64], period: f64, in_contact: [bool; 2], level: &mut Level) {
-        level.clear();
+    /// joint-limit row per actuated joint. `level` is cleared only when the
+    /// contact set differs from the last fill's, so it must be the level
+    /// this value filled last (or a fresh one).
+    pub fn fill(&mut self, robot: &Robot, model: &RobotData, qpos: &[f64], period: f64, in_contact: [bool; 2], level: &mut Level) {
+        if self.filled_for != Some(in_contact) {
+            level.clear();
+            self.filled_for = Some(in_contact);
+        }
         self.fill_free_flyer(model, level);
         let mut inequality = 0;
         for (s, &sole_in_contact) in in_contact.iter().enumerate() {
@@ -159,15 +178,23 @@ impl HardConstraints {
 
     /// Free-flyer rows of (1): M_u v̇ − Σ J_k,uᵀ f_k = −b_u.
     fn fill_free_flyer(&self, model: &RobotData, level: &mut Level) {
-        for r in 0..6 {
-            for c in 0..self.nv {
-                level.equality_matrix[(r, c)] = model.mass_matrix[(r, c)];
-            }
-            for k in 0..SOLES * CORNERS {
-                for axis in 0..3 {
-                    level.equality_matrix[(r, self.force_column(k, axis))] = -self.corner_jacobians[k][(axis, r)];
+        let (nv, rows) = (self.nv, level.equality_matrix.nrows());
+        let matrix = level.equality_matrix.as_mut_slice();
+        let mass = model.mass_matrix.as_slice();
+        // Column by column: both matrices are stored by columns.
+        for c in 0..nv {
+            matrix[c * rows..c * rows + 6].copy_from_slice(&mass[c * nv..c * nv + 6]);
+        }
+        for k in 0..SOLES * CORNERS {
+            let jacobian = self.corner_jacobians[k].as_slice();
+            for axis in 0..3 {
+                let column = &mut matrix[self.force_column(k, axis) * rows..];
+                for r in 0..6 {
+                    column[r] = -jacobian[3 * r + axis];
                 }
             }
+        }
+        for r in 0..6 {
             level.equality_target[r] = -model.bias[r];
         }
     }
@@ -184,10 +211,12 @@ impl HardConstraints {
         let frame = &model.frames[model.sole_frame(s)];
         if in_contact {
             // Contact condition (2) with drift damping: J v̇ = −J̇v − k J v.
+            let rows = level.equality_matrix.nrows();
+            let (matrix, jacobian) = (level.equality_matrix.as_mut_slice(), frame.jacobian.as_slice());
+            for c in 0..nv {
+                matrix[c * rows + row..c * rows + row + 6].copy_from_slice(&jacobian[6 * c..6 * c + 6]);
+            }
             for r in 0..6 {
-                for c in 0..nv {
-                    level.equality_matrix[(row + r, c)] = frame.jacobian[(r, c)];
-                }
                 level.equality_target[row + r] = -frame.jdot_v[r] - self.settings.contact_damping * frame.velocity[r];
             }
         }
@@ -219,19 +248,27 @@ impl HardConstraints {
     /// Torque limits: τ = M_a v̇ + b_a − Σ J_k,aᵀ f_k within ±τ_max, one row
     /// per actuated joint from row `first`.
     fn fill_torque_limits(&self, robot: &Robot, model: &RobotData, level: &mut Level, first: usize) {
-        let (m, b) = (&model.mass_matrix, &model.bias);
-        for (row, joint) in (first..).zip(&robot.joints) {
-            let d = joint.dof_index;
-            for c in 0..self.nv {
-                level.inequality_matrix[(row, c)] = m[(d, c)];
+        let (nv, rows) = (self.nv, level.inequality_matrix.nrows());
+        let matrix = level.inequality_matrix.as_mut_slice();
+        let mass = model.mass_matrix.as_slice();
+        for c in 0..nv {
+            let (column, mass_column) = (&mut matrix[c * rows + first..], &mass[c * nv..(c + 1) * nv]);
+            for (entry, joint) in column.iter_mut().zip(&robot.joints) {
+                *entry = mass_column[joint.dof_index];
             }
-            for k in 0..SOLES * CORNERS {
-                for axis in 0..3 {
-                    level.inequality_matrix[(row, self.force_column(k, axis))] = -self.corner_jacobians[k][(axis, d)];
+        }
+        for k in 0..SOLES * CORNERS {
+            let jacobian = self.corner_jacobians[k].as_slice();
+            for axis in 0..3 {
+                let column = &mut matrix[self.force_column(k, axis) * rows + first..];
+                for (entry, joint) in column.iter_mut().zip(&robot.joints) {
+                    *entry = -jacobian[3 * joint.dof_index + axis];
                 }
             }
-            level.inequality_lower[row] = -joint.torque_limit - b[d];
-            level.inequality_upper[row] = joint.torque_limit - b[d];
+        }
+        for (row, joint) in (first..).zip(&robot.joints) {
+            level.inequality_lower[row] = -joint.torque_limit - model.bias[joint.dof_index];
+            level.inequality_upper[row] = joint.torque_limit - model.bias[joint.dof_index];
         }
     }
 
@@ -266,53 +303,64 @@ impl HardConstraints {
         }
     }
 
-    /// τ (actuator order, N·m) from the solution x = (v̇, f), clamped to the limits.
-    /// Returns the largest amount any torque had to be clamped by.
-    pub fn torques(&self, robot: &Robot, model: &RobotData, x: &nalgebra::DVector<f64>, tau: &mut [f64]) -> f64 {
-        let nv = self.nv;
+    /// τ (actuator order, N·m) from the solution x = (v̇, f), clamped to the
+    /// limits, with how far the clamping and the solution miss the dynamics.
+    pub fn torques(&mut self, robot: &Robot, model: &RobotData, x: &nalgebra::DVector<f64>, tau: &mut [f64]) -> TorqueRecovery {
+        self.fill_generalized_forces(model, x.as_slice());
         let mut clamped: f64 = 0.0;
         for (k, joint) in robot.joints.iter().enumerate() {
-            let d = joint.dof_index;
-            let mut t = model.bias[d];
-            for c in 0..nv {
-                t += model.mass_matrix[(d, c)] * x[c];
-            }
-            for corner in 0..SOLES * CORNERS {
-                for axis in 0..3 {
-                    t -= self.corner_jacobians[corner][(axis, d)] * x[self.force_column(corner, axis)];
-                }
-            }
+            let t = self.generalized_forces[joint.dof_index];
             let limited = t.clamp(-joint.torque_limit, joint.torque_limit);
             clamped = clamped.max((t - limited).abs());
             tau[k] = limited;
         }
-        clamped
+        let mut residual: f64 = 0.0;
+        for (r, &value) in self.generalized_forces.iter().enumerate() {
+            let supplied = robot.joints.iter().position(|j| j.dof_index == r).map_or(0.0, |k| tau[k]);
+            residual = residual.max((value - supplied).abs());
+        }
+        TorqueRecovery { clamped, residual }
     }
 
-    /// Residual of the whole dynamics (1) at x with torques τ: max |M v̇ + b − Sᵀτ − Σ J_kᵀ f_k|.
-    pub fn dynamics_residual(&self, robot: &Robot, model: &RobotData, x: &nalgebra::DVector<f64>, tau: &[f64]) -> f64 {
+    /// `M v̇ + b − Σ J_kᵀ f_k` at x, every row. Swept by columns (each row
+    /// still sums in column order), so that the rows' sums run side by side.
+    fn fill_generalized_forces(&mut self, model: &RobotData, x: &[f64]) {
         let nv = self.nv;
-        let mut worst: f64 = 0.0;
-        for r in 0..nv {
-            let mut value = model.bias[r];
-            for c in 0..nv {
-                value += model.mass_matrix[(r, c)] * x[c];
+        let forces = &mut self.generalized_forces;
+        forces.copy_from_slice(model.bias.as_slice());
+        for (mass_column, &acceleration) in model.mass_matrix.as_slice().chunks_exact(nv).zip(&x[..nv]) {
+            for (value, &m) in forces.iter_mut().zip(mass_column) {
+                *value += m * acceleration;
             }
-            for corner in 0..SOLES * CORNERS {
+        }
+        for (corner, force) in self.corner_jacobians.iter().zip(x[nv..].chunks_exact(3)) {
+            for (value, jacobian) in forces.iter_mut().zip(corner.as_slice().chunks_exact(3)) {
                 for axis in 0..3 {
-                    value -= self.corner_jacobians[corner][(axis, r)] * x[self.force_column(corner, axis)];
+                    *value -= jacobian[axis] * force[axis];
                 }
             }
-            if let Some(k) = robot.joints.iter().position(|j| j.dof_index == r) {
-                value -= tau[k];
-            }
-            worst = worst.max(value.abs());
         }
-        worst
     }
 
     /// Corner force k (world frame, N) from x.
     pub fn corner_force(&self, x: &nalgebra::DVector<f64>, k: usize) -> Vector3<f64> {
         Vector3::new(x[self.force_column(k, 0)], x[self.force_column(k, 1)], x[self.force_column(k, 2)])
+    }
+}
+
+/// The translational Jacobian of a point fixed to a frame, `J_p = J_v − [r]× J_ω`
+/// (3 × nv, by columns), from the frame's Jacobian `[J_v; J_ω]` (6 × nv, by
+/// columns) and the skew matrix `[r]×` of the point's world offset from the
+/// frame's origin. The products are taken in nalgebra's `gemm` order.
+fn point_jacobian(frame_jacobian: &[f64], skew: &Matrix3<f64>, out: &mut [f64]) {
+    for (column, frame_column) in out.chunks_exact_mut(3).zip(frame_jacobian.chunks_exact(6)) {
+        let (linear, angular) = frame_column.split_at(3);
+        for axis in 0..3 {
+            let mut value = linear[axis];
+            for j in 0..3 {
+                value += -skew[(axis, j)] * angular[j];
+            }
+            column[axis] = value;
+        }
     }
 }

@@ -7,4 +7,4 @@
 
 mod hard;
 
-pub use hard::{HardConstraints, HardSettings, HardSettingsError, CORNERS, HARD_EQUALITY_ROWS, SOLES};
+pub use hard::{HardConstraints, HardSettings, HardSettingsError, TorqueRecovery, CORNERS, HARD_EQUALITY_ROWS, SOLES};

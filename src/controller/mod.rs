@@ -320,8 +320,9 @@ impl Controller {
     /// the limits; kept for the fallback.
     fn recover_torques(&mut self, tau: &mut [f64]) {
         let x = self.hqp.solution();
-        self.torque_clamp = self.hard.torques(&self.robot, &self.model, x, tau);
-        self.dynamics_residual = self.hard.dynamics_residual(&self.robot, &self.model, x, tau);
+        let recovery = self.hard.torques(&self.robot, &self.model, x, tau);
+        self.torque_clamp = recovery.clamped;
+        self.dynamics_residual = recovery.residual;
         match self.last_tau.as_mut() {
             Some(last) => last.copy_from_slice(tau),
             None => self.last_tau = Some(DVector::from_column_slice(tau)),
