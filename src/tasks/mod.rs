@@ -87,9 +87,16 @@ impl<'a> TaskRows<'a> {
     /// Sets equality row `i` of the task: `jacobian_row · v̇ = target`.
     pub fn set_equality<I: IntoIterator<Item = f64>>(&mut self, i: usize, jacobian_row: I, target: f64) {
         let r = self.equality_offset + i;
-        for (c, value) in jacobian_row.into_iter().enumerate().take(self.nv) {
-            self.level.equality_matrix[(r, c)] = value;
-        }
+        write_row(&mut self.level.equality_matrix, r, jacobian_row, self.nv);
+        self.level.equality_target[r] = target;
+    }
+
+    /// Sets equality row `i` to a unit row: `v̇[column] = target`.
+    pub fn set_unit_equality(&mut self, i: usize, column: usize, target: f64) {
+        assert!(column < self.nv, "unit row at column {column} past the {} accelerations", self.nv);
+        let r = self.equality_offset + i;
+        write_row(&mut self.level.equality_matrix, r, std::iter::repeat_n(0.0, self.nv), self.nv);
+        self.level.equality_matrix[(r, column)] = 1.0;
         self.level.equality_target[r] = target;
     }
 
@@ -103,9 +110,7 @@ impl<'a> TaskRows<'a> {
     /// Sets inequality row `i` of the task: `lower ≤ jacobian_row · v̇ ≤ upper`.
     pub fn set_inequality<I: IntoIterator<Item = f64>>(&mut self, i: usize, jacobian_row: I, lower: f64, upper: f64) {
         let r = self.inequality_offset + i;
-        for (c, value) in jacobian_row.into_iter().enumerate().take(self.nv) {
-            self.level.inequality_matrix[(r, c)] = value;
-        }
+        write_row(&mut self.level.inequality_matrix, r, jacobian_row, self.nv);
         self.level.inequality_lower[r] = lower;
         self.level.inequality_upper[r] = upper;
     }
@@ -116,6 +121,18 @@ impl<'a> TaskRows<'a> {
         self.level.inequality_matrix.row_mut(r).fill(0.0);
         self.level.inequality_lower[r] = f64::NEG_INFINITY;
         self.level.inequality_upper[r] = f64::INFINITY;
+    }
+}
+
+/// Writes the first `columns` entries of row `r` of a matrix stored by
+/// columns, by offsets into its storage (one check per entry, where an
+/// index by row and column checks both).
+fn write_row<I: IntoIterator<Item = f64>>(matrix: &mut nalgebra::DMatrix<f64>, r: usize, values: I, columns: usize) {
+    let rows = matrix.nrows();
+    assert!(r < rows && columns <= matrix.ncols(), "row {r} of a {rows}-row block");
+    let data = matrix.as_mut_slice();
+    for (c, value) in values.into_iter().take(columns).enumerate() {
+        data[c * rows + r] = value;
     }
 }
 

@@ -43,12 +43,11 @@ impl Task for PostureTask {
         0
     }
     fn compute(&mut self, context: &TaskContext, rows: &mut TaskRows) {
-        let nv = context.model.velocity.len();
         self.error = 0.0;
         for (i, &(q_index, dof)) in self.joints.iter().enumerate() {
             let error = context.qpos[q_index] - self.reference[i];
             let target = -self.gains.kp * error - self.gains.kv * context.model.velocity[dof];
-            rows.set_equality(i, (0..nv).map(|c| if c == dof { 1.0 } else { 0.0 }), target);
+            rows.set_unit_equality(i, dof, target);
             self.error += error * error;
         }
         self.error = self.error.sqrt();
