@@ -2,7 +2,7 @@
 
 use nalgebra::Vector2;
 
-use super::{AxisMask, Gains, Task, TaskContext, TaskRows, Trajectory3};
+use super::{matrix_row, AxisMask, Gains, Task, TaskContext, TaskRows, Trajectory3};
 use crate::balance::{com_position_bounds, MAX_VERTICES};
 
 /// Drives the CoM toward a reference on the selected world axes:
@@ -38,7 +38,7 @@ impl Task for ComTask {
         self.error = 0.0;
         for axis in 0..3 {
             if self.mask[axis] {
-                rows.set_equality(axis, m.com_jacobian.row(axis).iter().copied(), desired[axis] - m.com_jdot_v[axis]);
+                rows.set_equality(axis, matrix_row(&m.com_jacobian, axis), desired[axis] - m.com_jdot_v[axis]);
                 self.error += error[axis] * error[axis];
             } else {
                 rows.clear_equality(axis);
@@ -108,14 +108,13 @@ impl Task for ComPolygonTask {
 /// Writes rows n·(J_com,xy v̇ + J̇_com,xy v) ≤ bound and clears the rest.
 pub(crate) fn fill_polygon_rows(context: &TaskContext, rows: &mut TaskRows, normals: &[Vector2<f64>], bounds: &[f64]) {
     let m = context.model;
-    let (jx, jy) = (m.com_jacobian.row(0), m.com_jacobian.row(1));
     for i in 0..MAX_VERTICES {
         if i < normals.len() {
             let n = normals[i];
             let drift = n.x * m.com_jdot_v.x + n.y * m.com_jdot_v.y;
             rows.set_inequality(
                 i,
-                jx.iter().zip(jy.iter()).map(|(a, b)| n.x * a + n.y * b),
+                m.com_jacobian.as_slice().chunks_exact(m.com_jacobian.nrows()).map(|column| n.x * column[0] + n.y * column[1]),
                 f64::NEG_INFINITY,
                 bounds[i] - drift,
             );

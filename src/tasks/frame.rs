@@ -2,7 +2,7 @@
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
-use super::{AxisMask, Gains, Task, TaskContext, TaskRows, Trajectory3};
+use super::{matrix_row, AxisMask, Gains, Task, TaskContext, TaskRows, Trajectory3};
 
 /// Which part of a frame's motion a task controls.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -162,7 +162,7 @@ impl Task for FrameTask {
             for axis in 0..3 {
                 if self.enabled && self.position_mask[axis] {
                     let target = desired[axis] - frame.jdot_v[axis];
-                    rows.set_equality(row, frame.jacobian.row(axis).iter().copied(), target);
+                    rows.set_equality(row, matrix_row(&frame.jacobian, axis), target);
                     self.error += full_error[axis] * full_error[axis];
                 } else {
                     rows.clear_equality(row);
@@ -177,7 +177,7 @@ impl Task for FrameTask {
             for axis in 0..3 {
                 if self.enabled && self.orientation_mask[axis] {
                     let target = desired[axis] - frame.jdot_v[3 + axis];
-                    rows.set_equality(row, frame.jacobian.row(3 + axis).iter().copied(), target);
+                    rows.set_equality(row, matrix_row(&frame.jacobian, 3 + axis), target);
                 } else {
                     rows.clear_equality(row);
                 }

@@ -103,7 +103,8 @@ impl<'a> TaskRows<'a> {
     /// Makes equality row `i` inactive (0 = 0).
     pub fn clear_equality(&mut self, i: usize) {
         let r = self.equality_offset + i;
-        self.level.equality_matrix.row_mut(r).fill(0.0);
+        let columns = self.level.equality_matrix.ncols();
+        write_row(&mut self.level.equality_matrix, r, std::iter::repeat_n(0.0, columns), columns);
         self.level.equality_target[r] = 0.0;
     }
 
@@ -118,10 +119,18 @@ impl<'a> TaskRows<'a> {
     /// Makes inequality row `i` inactive (−∞ ≤ 0 ≤ ∞).
     pub fn clear_inequality(&mut self, i: usize) {
         let r = self.inequality_offset + i;
-        self.level.inequality_matrix.row_mut(r).fill(0.0);
+        let columns = self.level.inequality_matrix.ncols();
+        write_row(&mut self.level.inequality_matrix, r, std::iter::repeat_n(0.0, columns), columns);
         self.level.inequality_lower[r] = f64::NEG_INFINITY;
         self.level.inequality_upper[r] = f64::INFINITY;
     }
+}
+
+/// The entries of row `row` of a matrix stored by columns, in column order
+/// (a plain stride, where a row view's iterator is generic over strides).
+pub(crate) fn matrix_row(matrix: &nalgebra::DMatrix<f64>, row: usize) -> impl Iterator<Item = f64> + '_ {
+    assert!(row < matrix.nrows(), "row {row} of a {}-row matrix", matrix.nrows());
+    matrix.as_slice().chunks_exact(matrix.nrows()).map(move |column| column[row])
 }
 
 /// Writes the first `columns` entries of row `r` of a matrix stored by
