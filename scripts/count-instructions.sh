@@ -39,6 +39,8 @@ path, run, ticks = sys.argv[1], sys.argv[2], int(sys.argv[3])
 parts = [
     ("controller tick", "stepstack::controller::Controller::tick"),
     ("  model update", "stepstack::robot::data::RobotData::update"),
+    ("  hard level's rows", "stepstack::constraints::hard::HardConstraints::fill"),
+    ("  τ recovery", "stepstack::constraints::hard::HardConstraints::torques"),
     ("  HQP solve", "stepstack::hqp::HierarchicalQp::solve"),
     ("    input checks", "stepstack::hqp::validate::first_issue"),
     ("    held-row checks", "stepstack::hqp::cascade::held::<impl stepstack::hqp::cascade::Problem>::flag_violations"),
