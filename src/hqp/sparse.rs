@@ -123,6 +123,15 @@ impl SparseRows {
     #[inline]
     pub(crate) fn row_dot(&self, row: usize, x: &[f64]) -> f64 {
         let (columns, values) = self.row(row);
+        // Most rows are short (a friction row has two entries, a joint
+        // limit one): the same sums as below, without the chunked loop's
+        // set-up. `0.0 + …` is kept: it turns a −0 product into +0 there too.
+        match (columns, values) {
+            ([], []) => return 0.0,
+            ([c0], [v0]) => return 0.0 + (0.0 + v0 * x[*c0]),
+            ([c0, c1], [v0, v1]) => return 0.0 + ((0.0 + v0 * x[*c0]) + v1 * x[*c1]),
+            _ => {}
+        }
         // Four partial sums: a dense row (a torque limit) is not one long
         // chain of dependent additions.
         let mut partial = [0.0; 4];
