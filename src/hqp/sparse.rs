@@ -13,80 +13,61 @@ pub(crate) struct SparseRows {
     lengths: Vec<usize>,
     columns: Vec<usize>,
     values: Vec<f64>,
-    /// Which entries of the last gathered matrix were nonzero, one bit per
-    /// entry (see [`find_pattern`](Self::find_pattern)); it describes
-    /// `lengths` and `columns` from the start (no nonzeros, no entries).
-    pattern: Vec<u64>,
-    /// The same for the matrix being gathered.
-    new_pattern: Vec<u64>,
+    /// Nonzeros in all: the sum of `lengths`.
+    nonzeros: usize,
 }
 
 impl SparseRows {
     /// Room for a `rows × n` matrix.
     pub(crate) fn new(rows: usize, n: usize) -> Self {
-        let words = n.div_ceil(64);
         Self {
             n,
             lengths: vec![0; rows],
             columns: vec![0; rows * n],
             values: vec![0.0; rows * n],
-            pattern: vec![0; words * rows],
-            new_pattern: vec![0; words * rows],
+            nonzeros: 0,
         }
     }
 
     /// Gathers the nonzeros of `matrix` (its shape as at construction) and
     /// writes the Euclidean norm of every row into `norms`. A level's
-    /// sparsity changes only with the contact set, so the nonzero pattern
-    /// is compared with the last one first: when it is the same, only the
-    /// values are read again, in the same order.
+    /// sparsity changes only with the contact set, so the values are read
+    /// again at the last gather's places first: if every one of them is
+    /// still nonzero and the matrix holds no more nonzeros than there are
+    /// places, the pattern is the same and nothing else needs reading.
     pub(crate) fn gather(&mut self, matrix: &DMatrix<f64>, norms: &mut [f64]) {
         let rows = matrix.nrows();
         if rows == 0 {
             self.lengths.fill(0);
+            self.nonzeros = 0;
             return;
         }
-        self.find_pattern(matrix);
-        if self.pattern == self.new_pattern {
-            self.refill_values(matrix, norms);
-        } else {
+        let nonzeros = matrix.as_slice().iter().filter(|&&value| value != 0.0).count();
+        if nonzeros != self.nonzeros || !self.refill_values(matrix, norms) {
             self.gather_all(matrix, norms);
-            std::mem::swap(&mut self.pattern, &mut self.new_pattern);
         }
     }
 
-    /// The nonzero pattern of `matrix` into `new_pattern`: bit `c % 64`
-    /// of word `(c / 64) * rows + r` says whether entry (r, c) is nonzero
-    /// (so that each column's test runs down contiguous words).
-    fn find_pattern(&mut self, matrix: &DMatrix<f64>) {
-        let rows = matrix.nrows();
-        self.new_pattern.fill(0);
-        for (column, entries) in matrix.as_slice().chunks_exact(rows).enumerate() {
-            let word = column / 64;
-            let shift = column % 64;
-            let masks = &mut self.new_pattern[word * rows..(word + 1) * rows];
-            for (mask, &value) in masks.iter_mut().zip(entries) {
-                *mask |= u64::from(value != 0.0) << shift;
-            }
-        }
-    }
-
-    /// The values at the known pattern, row by row (each row's entries in
-    /// column order, as [`gather_all`](Self::gather_all) leaves them).
-    fn refill_values(&mut self, matrix: &DMatrix<f64>, norms: &mut [f64]) {
+    /// The values at the known places, row by row (each row's entries in
+    /// column order, as [`gather_all`](Self::gather_all) leaves them), and
+    /// their norms. False when one of them is now zero (the pattern changed).
+    fn refill_values(&mut self, matrix: &DMatrix<f64>, norms: &mut [f64]) -> bool {
         let n = self.n;
         let rows = matrix.nrows();
         let entries = matrix.as_slice();
+        let mut all_nonzero = true;
         for (row, norm) in norms.iter_mut().enumerate().take(rows) {
             let start = row * n;
             let end = start + self.lengths[row];
             let mut sum = 0.0;
             for (value, &column) in self.values[start..end].iter_mut().zip(&self.columns[start..end]) {
                 *value = entries[column * rows + row];
+                all_nonzero &= *value != 0.0;
                 sum += *value * *value;
             }
             *norm = sum.sqrt();
         }
+        all_nonzero
     }
 
     /// Every nonzero of `matrix`, its columns and the row norms.
@@ -109,6 +90,7 @@ impl SparseRows {
         for norm in norms.iter_mut() {
             *norm = norm.sqrt();
         }
+        self.nonzeros = self.lengths.iter().sum();
     }
 
     /// Columns and values of the nonzeros of row `row`.
