@@ -148,22 +148,25 @@ fn value_issue(index: usize, level: &Level) -> Option<InputIssue> {
     None
 }
 
-/// Every entry finite: `v · 0` is ±0 for a finite v and NaN otherwise, and
-/// a sum of them in eight lanes (which vectorises, unlike a search that
-/// stops early) is NaN exactly when one is.
+/// Every entry finite, or (rarely) not proven so: a sum of the entries in
+/// eight lanes (which vectorises, unlike a search that stops early) is
+/// finite when every entry is, and NaN or infinite when one is not (an
+/// infinity stays infinite or meets its opposite as NaN). A sum of finite
+/// entries can overflow too, so `false` only sends the caller to search
+/// the entries one by one.
 fn all_finite(values: &[f64]) -> bool {
     let mut partial = [0.0; 8];
     let chunks = values.chunks_exact(8);
     let mut tail = 0.0;
     for value in chunks.remainder() {
-        tail += value * 0.0;
+        tail += value;
     }
     for chunk in chunks {
         for lane in 0..8 {
-            partial[lane] += chunk[lane] * 0.0;
+            partial[lane] += chunk[lane];
         }
     }
-    (partial.iter().sum::<f64>() + tail) == 0.0
+    (partial.iter().sum::<f64>() + tail).is_finite()
 }
 
 #[cfg(test)]
@@ -172,6 +175,20 @@ mod tests {
 
     use super::super::{HierarchicalQp, HqpError, HqpSettings, HqpStatus};
     use super::*;
+
+    #[test]
+    fn a_sum_that_overflows_is_not_a_non_finite_entry() {
+        let mut level = Level::new("task", 3, 1, 1);
+        level.equality_matrix.fill(1e308);
+        assert!(!all_finite(level.equality_matrix.as_slice()), "the lanes' sum overflows");
+        assert!(value_issue(0, &level).is_none(), "every entry is finite");
+        // An infinity and its opposite sum to NaN: still found, at its place.
+        level.inequality_matrix[(0, 1)] = f64::INFINITY;
+        level.inequality_matrix[(0, 2)] = f64::NEG_INFINITY;
+        let issue = value_issue(0, &level).expect("an infinite entry is reported");
+        assert_eq!((issue.field, issue.row, issue.column), (LevelField::InequalityMatrix, 0, 1));
+        assert_eq!(issue.kind, InputIssueKind::NonFinite);
+    }
 
     #[test]
     fn construction_and_solve_find_the_same_shape_error() {
