@@ -94,8 +94,9 @@ pub struct HardConstraints {
     /// The contact set of the last fill: a fill for the same set writes the
     /// same entries, so the level is cleared only when the set changes.
     filled_for: Option<[bool; SOLES]>,
-    /// `M v̇ + b − Σ J_kᵀ f_k` at the last recovered solution (nv).
-    generalized_forces: Vec<f64>,
+    /// `M v̇ + b − Σ J_kᵀ f_k` at the last recovered solution, then less
+    /// the torque each actuated row was given: the residual of each row (nv).
+    dynamics_rows: Vec<f64>,
 }
 
 /// What the recovery of τ from a solution found.
@@ -117,7 +118,7 @@ impl HardConstraints {
             corner_jacobians: (0..SOLES * CORNERS).map(|_| DMatrix::zeros(3, nv)).collect(),
             corner_positions: [Vector3::zeros(); SOLES * CORNERS],
             filled_for: None,
-            generalized_forces: vec![0.0; nv],
+            dynamics_rows: vec![0.0; nv],
         }
     }
 
@@ -306,27 +307,24 @@ impl HardConstraints {
     /// τ (actuator order, N·m) from the solution x = (v̇, f), clamped to the
     /// limits, with how far the clamping and the solution miss the dynamics.
     pub fn torques(&mut self, robot: &Robot, model: &RobotData, x: &nalgebra::DVector<f64>, tau: &mut [f64]) -> TorqueRecovery {
-        self.fill_generalized_forces(model, x.as_slice());
+        self.fill_dynamics_rows(model, x.as_slice());
         let mut clamped: f64 = 0.0;
         for (k, joint) in robot.joints.iter().enumerate() {
-            let t = self.generalized_forces[joint.dof_index];
-            let limited = t.clamp(-joint.torque_limit, joint.torque_limit);
-            clamped = clamped.max((t - limited).abs());
+            let row = &mut self.dynamics_rows[joint.dof_index];
+            let limited = row.clamp(-joint.torque_limit, joint.torque_limit);
+            clamped = clamped.max((*row - limited).abs());
             tau[k] = limited;
+            *row -= limited;
         }
-        let mut residual: f64 = 0.0;
-        for (r, &value) in self.generalized_forces.iter().enumerate() {
-            let supplied = robot.joints.iter().position(|j| j.dof_index == r).map_or(0.0, |k| tau[k]);
-            residual = residual.max((value - supplied).abs());
-        }
+        let residual = self.dynamics_rows.iter().fold(0.0, |worst: f64, value| worst.max(value.abs()));
         TorqueRecovery { clamped, residual }
     }
 
     /// `M v̇ + b − Σ J_kᵀ f_k` at x, every row. Swept by columns (each row
     /// still sums in column order), so that the rows' sums run side by side.
-    fn fill_generalized_forces(&mut self, model: &RobotData, x: &[f64]) {
+    fn fill_dynamics_rows(&mut self, model: &RobotData, x: &[f64]) {
         let nv = self.nv;
-        let forces = &mut self.generalized_forces;
+        let forces = &mut self.dynamics_rows;
         forces.copy_from_slice(model.bias.as_slice());
         for (mass_column, &acceleration) in model.mass_matrix.as_slice().chunks_exact(nv).zip(&x[..nv]) {
             for (value, &m) in forces.iter_mut().zip(mass_column) {
