@@ -95,7 +95,7 @@ impl<'a> TaskRows<'a> {
     pub fn set_unit_equality(&mut self, i: usize, column: usize, target: f64) {
         assert!(column < self.nv, "unit row at column {column} past the {} accelerations", self.nv);
         let r = self.equality_offset + i;
-        write_row(&mut self.level.equality_matrix, r, std::iter::repeat_n(0.0, self.nv), self.nv);
+        zero_row(&mut self.level.equality_matrix, r, self.nv);
         self.level.equality_matrix[(r, column)] = 1.0;
         self.level.equality_target[r] = target;
     }
@@ -104,7 +104,7 @@ impl<'a> TaskRows<'a> {
     pub fn clear_equality(&mut self, i: usize) {
         let r = self.equality_offset + i;
         let columns = self.level.equality_matrix.ncols();
-        write_row(&mut self.level.equality_matrix, r, std::iter::repeat_n(0.0, columns), columns);
+        zero_row(&mut self.level.equality_matrix, r, columns);
         self.level.equality_target[r] = 0.0;
     }
 
@@ -120,7 +120,7 @@ impl<'a> TaskRows<'a> {
     pub fn clear_inequality(&mut self, i: usize) {
         let r = self.inequality_offset + i;
         let columns = self.level.inequality_matrix.ncols();
-        write_row(&mut self.level.inequality_matrix, r, std::iter::repeat_n(0.0, columns), columns);
+        zero_row(&mut self.level.inequality_matrix, r, columns);
         self.level.inequality_lower[r] = f64::NEG_INFINITY;
         self.level.inequality_upper[r] = f64::INFINITY;
     }
@@ -143,6 +143,11 @@ fn write_row<I: IntoIterator<Item = f64>>(matrix: &mut nalgebra::DMatrix<f64>, r
     for (c, value) in values.into_iter().take(columns).enumerate() {
         data[c * rows + r] = value;
     }
+}
+
+/// Zeroes the first `columns` entries of row `r` (see [`write_row`]).
+fn zero_row(matrix: &mut nalgebra::DMatrix<f64>, r: usize, columns: usize) {
+    write_row(matrix, r, std::iter::repeat_n(0.0, columns), columns);
 }
 
 /// A task of the stack. `Any` lets the controller reach the concrete type
