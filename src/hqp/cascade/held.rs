@@ -15,6 +15,11 @@ pub(crate) struct HeldRows {
     /// Held bounds `l − w*`, `u − w*` of each solved level's inequality rows.
     lower: Vec<DVector<f64>>,
     upper: Vec<DVector<f64>>,
+    /// The held bounds widened by twice the row tolerance: the limits
+    /// of the row check, fixed once a level is held (±∞ for a row that
+    /// bounds nothing, which the check then skips).
+    check_lower: Vec<Vec<f64>>,
+    check_upper: Vec<Vec<f64>>,
     /// Levels `0..count` have their inequality rows in the held set.
     count: usize,
     /// Euclidean norm of every inequality row of every level.
@@ -32,6 +37,19 @@ pub(crate) struct Violations {
     pub(crate) new: usize,
 }
 
+impl Violations {
+    /// Counts a row that the check found `violated`, and flags it.
+    fn count(&mut self, violated: bool, flag: &mut bool) {
+        if violated {
+            self.total += 1;
+            if !*flag {
+                *flag = true;
+                self.new += 1;
+            }
+        }
+    }
+}
+
 impl HeldRows {
     /// An empty held set for x ∈ Rⁿ and levels of the given shapes.
     pub(crate) fn new(n: usize, shapes: &[LevelShape]) -> Self {
@@ -44,6 +62,8 @@ impl HeldRows {
                 .iter()
                 .map(|s| DVector::zeros(s.inequality_rows))
                 .collect(),
+            check_lower: shapes.iter().map(|s| vec![0.0; s.inequality_rows]).collect(),
+            check_upper: shapes.iter().map(|s| vec![0.0; s.inequality_rows]).collect(),
             count: 0,
             row_norms: shapes
                 .iter()
@@ -106,6 +126,8 @@ impl HeldRows {
     pub(crate) fn release(&mut self, level: usize, row: usize) {
         self.lower[level][row] = f64::NEG_INFINITY;
         self.upper[level][row] = f64::INFINITY;
+        self.check_lower[level][row] = f64::NEG_INFINITY;
+        self.check_upper[level][row] = f64::INFINITY;
     }
 
     /// Records the slack of level `index` at x₀ (`point`) and adds its
@@ -159,8 +181,12 @@ impl HeldRows {
                 };
                 squared += slack * slack;
                 met &= slack.abs() <= 2.0 * row_tolerance(tolerance, lower, upper);
-                self.lower[index][row] = lower - slack;
-                self.upper[index][row] = upper - slack;
+                let (held_lower, held_upper) = (lower - slack, upper - slack);
+                self.lower[index][row] = held_lower;
+                self.upper[index][row] = held_upper;
+                let margin = 2.0 * row_tolerance(tolerance, held_lower, held_upper);
+                self.check_lower[index][row] = held_lower - margin;
+                self.check_upper[index][row] = held_upper + margin;
             }
         }
         self.count = index + 1;
@@ -199,19 +225,26 @@ impl Problem<'_> {
             if rows == 0 {
                 continue;
             }
-            let (lower, upper) = self.held.bounds(level_index, level);
-            self.held.sparse[level_index].multiply(x.as_slice(), values);
+            let sparse = &self.held.sparse[level_index];
             let flags = &mut flags[level_index];
+            if level_index < self.held.count {
+                let limits = self.held.check_lower[level_index].iter().zip(&self.held.check_upper[level_index]);
+                for (row, (&lower, &upper)) in limits.enumerate() {
+                    // No value, finite or not, is outside (−∞, ∞).
+                    if lower == f64::NEG_INFINITY && upper == f64::INFINITY {
+                        continue;
+                    }
+                    let value = sparse.row_dot(row, x.as_slice());
+                    result.count(value < lower || value > upper, &mut flags[row]);
+                }
+                continue;
+            }
+            let (lower, upper) = (&level.inequality_lower, &level.inequality_upper);
+            sparse.multiply(x.as_slice(), values);
             for row in 0..rows {
                 let value = values[row];
                 let margin = 2.0 * row_tolerance(tolerance, lower[row], upper[row]);
-                if value < lower[row] - margin || value > upper[row] + margin {
-                    result.total += 1;
-                    if !flags[row] {
-                        flags[row] = true;
-                        result.new += 1;
-                    }
-                }
+                result.count(value < lower[row] - margin || value > upper[row] + margin, &mut flags[row]);
             }
         }
         result
