@@ -20,12 +20,7 @@ runs=("$@")
 for run in "${runs[@]}"; do
     case "$run" in standing|reaching|cp-step) ;; *) echo "error: unknown run '$run' (standing, reaching, cp-step)" >&2; exit 1;; esac
 done
-bench=$(cargo bench --bench tick --no-run --message-format=json 2>/dev/null |
-    python3 -c 'import json, sys
-for line in sys.stdin:
-    m = json.loads(line)
-    if m.get("reason") == "compiler-artifact" and m["target"]["name"] == "tick" and m.get("executable"):
-        print(m["executable"])')
+bench=$(bash scripts/tick-executable.sh)
 [ -n "$bench" ] || { echo "error: the tick benchmark did not build; see cargo bench --bench tick --no-run" >&2; exit 1; }
 out=target/callgrind
 mkdir -p "$out"
