@@ -132,14 +132,16 @@ impl HeldRows {
 
     /// Records the slack of level `index` at x₀ (`point`) and adds its
     /// inequality rows to the held set. Returns (‖w*‖, whether the slack is
-    /// zero within tolerance). `values` is scratch of at least the level's
-    /// row counts.
+    /// zero within tolerance). `inequality_values`, when given, are the
+    /// level's inequality row values at `point`; `values` is scratch of at
+    /// least the level's row counts.
     pub(crate) fn hold(
         &mut self,
         level: &Level,
         index: usize,
         point: &DVector<f64>,
         tolerance: f64,
+        inequality_values: Option<&[f64]>,
         values: &mut [f64],
     ) -> (f64, bool) {
         let n = point.len();
@@ -167,8 +169,14 @@ impl HeldRows {
         }
         let rows = level.inequality_rows();
         if rows > 0 {
-            self.sparse[index].multiply(point.as_slice(), values);
-            for (row, &value) in values[..rows].iter().enumerate() {
+            let values = match inequality_values {
+                Some(known) => known,
+                None => {
+                    self.sparse[index].multiply(point.as_slice(), values);
+                    &values[..rows]
+                }
+            };
+            for (row, &value) in values.iter().enumerate() {
                 let lower = level.inequality_lower[row];
                 let upper = level.inequality_upper[row];
                 // w* such that l ≤ C x + w* ≤ u with the smallest |w*|.

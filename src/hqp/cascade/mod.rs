@@ -146,6 +146,9 @@ pub(crate) struct Cascade {
     trial: DVector<f64>,
     /// Row values, length max(n, all row counts).
     values: Vec<f64>,
+    /// The level's own inequality values at its candidate, as its check
+    /// took them; length of the largest inequality row count.
+    own_values: Vec<f64>,
     /// The last level needed no QP and its basis update was left for the
     /// final level, which may not need it (its rank; 0 when none is left).
     deferred_rank: usize,
@@ -183,6 +186,7 @@ impl Cascade {
             freeze: Freeze::new(n),
             trial: DVector::zeros(n),
             values: vec![0.0; values_length],
+            own_values: vec![0.0; max_inequality_rows],
             deferred_rank: 0,
             feasibility_first: vec![true; shapes.len()],
         }
@@ -241,7 +245,7 @@ impl Cascade {
             own,
             problem.candidate,
             self.clarabel.working_mut(),
-            &mut self.values,
+            &mut self.own_values,
         );
 
         let mut status = LevelStatus::Optimal;
@@ -282,12 +286,17 @@ impl Cascade {
                 }
             }
         }
+        // Without a QP, x₀ is the candidate the check multiplied the
+        // level's own rows at.
+        let rows = level.inequality_rows();
+        let own_values = (own == OwnRows::Hard && !needs_qp).then_some(&self.own_values[..rows]);
         let state = &mut self.state;
         let (slack_norm, met) = state.held.hold(
             level,
             index,
             &state.subspace.point,
             settings.feasibility_tolerance,
+            own_values,
             &mut self.values,
         );
         LevelOutcome {
