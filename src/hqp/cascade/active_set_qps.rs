@@ -32,6 +32,18 @@ pub(crate) enum PrimalObjective {
 
 /// The active-set solvers, the scratch of writing their objectives and
 /// the rows binding at the last least-squares QP.
+/// Which rows an active-set QP lists, and how.
+#[derive(Clone, Copy)]
+struct ListedRows<'a> {
+    own: OwnRows,
+    /// Widen the held rows' bounds to contain x₀.
+    contain_point: bool,
+    solver: QpSolverKind,
+    /// The level's own rows' values at the QP's base point, when its
+    /// check took them there.
+    own_values: Option<&'a [f64]>,
+}
+
 pub(crate) struct ActiveSetQps {
     solver: ActiveSet,
     /// Objective scratch, length of the largest row count.
@@ -117,7 +129,9 @@ impl ActiveSetQps {
 
     /// `min ½‖z‖²` over basis columns `first..first + columns` around the
     /// least-squares point with the dual solver; the answer goes to `trial`
-    /// once it passes [`ActiveSet::verify`].
+    /// once it passes [`ActiveSet::verify`]. `own_values`, when given, are
+    /// the level's own inequality values at that point.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn run_dual(
         &mut self,
         problem: &Problem,
@@ -125,12 +139,14 @@ impl ActiveSetQps {
         first: usize,
         columns: usize,
         memory: &mut WarmStart,
+        own_values: Option<&[f64]>,
         trial: &mut DVector<f64>,
     ) -> Outcome {
         // The minimum-norm level's held set must contain x₀, as in the
         // Clarabel path.
         let contain_point = own == OwnRows::Skip;
-        if !self.list_rows(problem, own, contain_point, memory, QpSolverKind::Dual) {
+        let listed = ListedRows { own, contain_point, solver: QpSolverKind::Dual, own_values };
+        if !self.list_rows(problem, listed, memory) {
             return Outcome::failed(0);
         }
         let limits = self.limits(columns, problem);
@@ -166,7 +182,8 @@ impl ActiveSetQps {
         trial: &mut DVector<f64>,
     ) -> Outcome {
         let columns = problem.subspace.freedom;
-        if !self.list_rows(problem, own, true, memory, QpSolverKind::Primal) {
+        let listed = ListedRows { own, contain_point: true, solver: QpSolverKind::Primal, own_values: None };
+        if !self.list_rows(problem, listed, memory) {
             return Outcome::failed(0);
         }
         let rows = match objective {
@@ -219,19 +236,14 @@ impl ActiveSetQps {
         outcome
     }
 
-    /// Lists the rows of an active-set QP: held rows of the held levels
-    /// (widened by their tolerance; with `contain_point` also widened to
-    /// contain x₀) and, unless `own` is `Skip`, the level's own rows
-    /// (`Hard`: widened, `Elastic`: exact and soft), with the hints of
-    /// `solver`'s QP of this level. Returns false if a buffer is too small.
-    fn list_rows(
-        &mut self,
-        problem: &Problem,
-        own: OwnRows,
-        contain_point: bool,
-        memory: &WarmStart,
-        solver: QpSolverKind,
-    ) -> bool {
+    /// Lists the rows of an active-set QP (see [`ListedRows`]): held rows
+    /// of the held levels (widened by their tolerance; with
+    /// `contain_point` also widened to contain x₀) and, unless `own` is
+    /// `Skip`, the level's own rows (`Hard`: widened, `Elastic`: exact and
+    /// soft), with the hints of `solver`'s QP of this level. Returns false
+    /// if a buffer is too small.
+    fn list_rows(&mut self, problem: &Problem, listed: ListedRows, memory: &WarmStart) -> bool {
+        let ListedRows { own, contain_point, solver, own_values } = listed;
         let tolerance = problem.settings.feasibility_tolerance;
         let held = problem.held;
         let hints = memory.hints(problem.index, solver);
@@ -251,7 +263,7 @@ impl ActiveSetQps {
                     continue;
                 }
                 let margin = row_tolerance(tolerance, lower, upper);
-                let mut base_value = None;
+                let mut base_value = if own_level { own_values.map(|values| values[row]) } else { None };
                 let (lower, upper, role) = if own_level && own == OwnRows::Elastic {
                     (lower, upper, Role::Soft)
                 } else {

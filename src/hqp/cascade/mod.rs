@@ -370,7 +370,7 @@ impl Cascade {
                 && self.state.subspace.freedom > rank
                 && self.feasibility_first[index];
             if try_feasibility {
-                let status = self.proximal_stage(levels, index, rank, settings, stats);
+                let status = self.proximal_stage(levels, index, rank, false, settings, stats);
                 if status.is_usable() {
                     return (status, true);
                 }
@@ -386,7 +386,7 @@ impl Cascade {
         // least-squares point), and solve the elastic QP only if that one
         // is infeasible (or fails).
         if self.state.subspace.freedom > rank {
-            let status = self.proximal_stage(levels, index, rank, settings, stats);
+            let status = self.proximal_stage(levels, index, rank, true, settings, stats);
             if status.is_usable() {
                 return (status, true);
             }
@@ -454,24 +454,30 @@ impl Cascade {
     /// the least-squares optimal set (the least-squares point plus the
     /// basis columns `rank..freedom`) closest to the least-squares point
     /// that meets every held and own row. The answer goes to `trial`;
-    /// `Infeasible` means the level's slack cannot be zero.
+    /// `Infeasible` means the level's slack cannot be zero. With
+    /// `own_checked`, the level's check took its own rows' values at the
+    /// least-squares point (`own_values`).
+    #[allow(clippy::too_many_arguments)]
     fn proximal_stage(
         &mut self,
         levels: &[Level],
         index: usize,
         rank: usize,
+        own_checked: bool,
         settings: &HqpSettings,
         stats: &mut QpStats,
     ) -> LevelStatus {
         let problem = self.state.problem(levels, index, settings);
         let columns = problem.subspace.freedom - rank;
         if !self.use_clarabel {
+            let own_values = own_checked.then_some(&self.own_values[..]);
             let outcome = self.active_set.run_dual(
                 &problem,
                 OwnRows::Hard,
                 rank,
                 columns,
                 &mut self.memory,
+                own_values,
                 &mut self.trial,
             );
             stats.active_set = true;
@@ -590,6 +596,7 @@ impl Cascade {
             rank,
             columns,
             &mut self.memory,
+            None,
             &mut self.trial,
         );
         self.state.subspace.rotation_pending = false;
@@ -623,6 +630,7 @@ impl Cascade {
                 0,
                 freedom,
                 &mut self.memory,
+                None,
                 &mut self.trial,
             );
             stats.active_set = true;
