@@ -30,8 +30,6 @@ pub(crate) enum PrimalObjective {
     MinimumNorm,
 }
 
-/// The active-set solvers, the scratch of writing their objectives and
-/// the rows binding at the last least-squares QP.
 /// Which rows an active-set QP lists, and how.
 #[derive(Clone, Copy)]
 struct ListedRows<'a> {
@@ -44,6 +42,8 @@ struct ListedRows<'a> {
     own_values: Option<&'a [f64]>,
 }
 
+/// The active-set solvers, the scratch of writing their objectives and
+/// the rows binding at the last least-squares QP.
 pub(crate) struct ActiveSetQps {
     solver: ActiveSet,
     /// Objective scratch, length of the largest row count.

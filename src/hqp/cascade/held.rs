@@ -236,8 +236,9 @@ impl Problem<'_> {
             let sparse = &self.held.sparse[level_index];
             let flags = &mut flags[level_index];
             if level_index < self.held.count {
-                let limits = self.held.check_lower[level_index].iter().zip(&self.held.check_upper[level_index]);
-                for (row, (&lower, &upper)) in limits.enumerate() {
+                let lowers = &self.held.check_lower[level_index];
+                let uppers = &self.held.check_upper[level_index];
+                for (row, (&lower, &upper)) in lowers.iter().zip(uppers).enumerate() {
                     // No value, finite or not, is outside (−∞, ∞).
                     if lower == f64::NEG_INFINITY && upper == f64::INFINITY {
                         continue;
