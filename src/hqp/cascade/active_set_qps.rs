@@ -30,6 +30,15 @@ pub(crate) enum PrimalObjective {
     MinimumNorm,
 }
 
+/// The rows' values at a dual QP's base point, as the check of that point
+/// took them: the held levels' (per level, by row) and, if the check
+/// listed them, the level's own.
+#[derive(Clone, Copy)]
+pub(crate) struct BaseValues<'a> {
+    pub(crate) held: &'a [Vec<f64>],
+    pub(crate) own: Option<&'a [f64]>,
+}
+
 /// Which rows an active-set QP lists, and how.
 #[derive(Clone, Copy)]
 struct ListedRows<'a> {
@@ -37,9 +46,9 @@ struct ListedRows<'a> {
     /// Widen the held rows' bounds to contain x₀.
     contain_point: bool,
     solver: QpSolverKind,
-    /// The level's own rows' values at the QP's base point, when its
-    /// check took them there.
-    own_values: Option<&'a [f64]>,
+    /// The rows' values at the QP's base point, when a check took them
+    /// there.
+    base_values: Option<BaseValues<'a>>,
 }
 
 /// The active-set solvers, the scratch of writing their objectives and
@@ -129,8 +138,8 @@ impl ActiveSetQps {
 
     /// `min ½‖z‖²` over basis columns `first..first + columns` around the
     /// least-squares point with the dual solver; the answer goes to `trial`
-    /// once it passes [`ActiveSet::verify`]. `own_values`, when given, are
-    /// the level's own inequality values at that point.
+    /// once it passes [`ActiveSet::verify`]. `base_values` are the rows'
+    /// values at that point.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn run_dual(
         &mut self,
@@ -139,13 +148,14 @@ impl ActiveSetQps {
         first: usize,
         columns: usize,
         memory: &mut WarmStart,
-        own_values: Option<&[f64]>,
+        base_values: BaseValues,
         trial: &mut DVector<f64>,
     ) -> Outcome {
         // The minimum-norm level's held set must contain x₀, as in the
         // Clarabel path.
         let contain_point = own == OwnRows::Skip;
-        let listed = ListedRows { own, contain_point, solver: QpSolverKind::Dual, own_values };
+        let base_values = Some(base_values);
+        let listed = ListedRows { own, contain_point, solver: QpSolverKind::Dual, base_values };
         if !self.list_rows(problem, listed, memory) {
             return Outcome::failed(0);
         }
@@ -182,7 +192,7 @@ impl ActiveSetQps {
         trial: &mut DVector<f64>,
     ) -> Outcome {
         let columns = problem.subspace.freedom;
-        let listed = ListedRows { own, contain_point: true, solver: QpSolverKind::Primal, own_values: None };
+        let listed = ListedRows { own, contain_point: true, solver: QpSolverKind::Primal, base_values: None };
         if !self.list_rows(problem, listed, memory) {
             return Outcome::failed(0);
         }
@@ -243,7 +253,7 @@ impl ActiveSetQps {
     /// soft), with the hints of `solver`'s QP of this level. Returns false
     /// if a buffer is too small.
     fn list_rows(&mut self, problem: &Problem, listed: ListedRows, memory: &WarmStart) -> bool {
-        let ListedRows { own, contain_point, solver, own_values } = listed;
+        let ListedRows { own, contain_point, solver, base_values } = listed;
         let tolerance = problem.settings.feasibility_tolerance;
         let held = problem.held;
         let hints = memory.hints(problem.index, solver);
@@ -263,7 +273,13 @@ impl ActiveSetQps {
                     continue;
                 }
                 let margin = row_tolerance(tolerance, lower, upper);
-                let mut base_value = if own_level { own_values.map(|values| values[row]) } else { None };
+                let mut base_value = base_values.and_then(|values| {
+                    if own_level {
+                        values.own.map(|own| own[row])
+                    } else {
+                        Some(values.held[level_index][row])
+                    }
+                });
                 let (lower, upper, role) = if own_level && own == OwnRows::Elastic {
                     (lower, upper, Role::Soft)
                 } else {

@@ -37,6 +37,26 @@ pub(crate) struct Violations {
     pub(crate) new: usize,
 }
 
+/// The row values a check takes at its point: each held level's rows
+/// with a finite limit (the rows a QP lists), and the level's own rows.
+pub(crate) struct CheckValues {
+    /// Per held level, by row (rows without a finite limit are stale).
+    pub(crate) held: Vec<Vec<f64>>,
+    /// The level's own rows, when the check lists them.
+    pub(crate) own: Vec<f64>,
+}
+
+impl CheckValues {
+    /// Room for levels of the given shapes.
+    pub(crate) fn new(shapes: &[LevelShape]) -> Self {
+        let max_rows = shapes.iter().map(|s| s.inequality_rows).max().unwrap_or(0);
+        Self {
+            held: shapes.iter().map(|s| vec![0.0; s.inequality_rows]).collect(),
+            own: vec![0.0; max_rows],
+        }
+    }
+}
+
 impl Violations {
     /// Counts a row that the check found `violated`, and flags it.
     fn count(&mut self, violated: bool, flag: &mut bool) {
@@ -216,14 +236,14 @@ impl Problem<'_> {
     /// Flags (in `flags`, per level and row) every active row of the
     /// listed levels that `x` violates by more than twice its row
     /// tolerance. QP rows are widened by one row tolerance, so QP answers
-    /// do not trip this check through the solver's own round-off. `values`
-    /// is scratch of at least the largest inequality row count.
+    /// do not trip this check through the solver's own round-off. The
+    /// values it takes stay in `values`.
     pub(crate) fn flag_violations(
         &self,
         own: OwnRows,
         x: &DVector<f64>,
         flags: &mut [Vec<bool>],
-        values: &mut [f64],
+        values: &mut CheckValues,
     ) -> Violations {
         let tolerance = self.settings.feasibility_tolerance;
         let mut result = Violations::default();
@@ -238,20 +258,21 @@ impl Problem<'_> {
             if level_index < self.held.count {
                 let lowers = &self.held.check_lower[level_index];
                 let uppers = &self.held.check_upper[level_index];
-                for (row, (&lower, &upper)) in lowers.iter().zip(uppers).enumerate() {
+                let limits = lowers.iter().zip(uppers).zip(values.held[level_index].iter_mut());
+                for (row, ((&lower, &upper), value)) in limits.enumerate() {
                     // No value, finite or not, is outside (−∞, ∞).
                     if lower == f64::NEG_INFINITY && upper == f64::INFINITY {
                         continue;
                     }
-                    let value = sparse.row_dot(row, x.as_slice());
-                    result.count(value < lower || value > upper, &mut flags[row]);
+                    *value = sparse.row_dot(row, x.as_slice());
+                    result.count(*value < lower || *value > upper, &mut flags[row]);
                 }
                 continue;
             }
             let (lower, upper) = (&level.inequality_lower, &level.inequality_upper);
-            sparse.multiply(x.as_slice(), values);
+            sparse.multiply(x.as_slice(), &mut values.own);
             for row in 0..rows {
-                let value = values[row];
+                let value = values.own[row];
                 let margin = 2.0 * row_tolerance(tolerance, lower[row], upper[row]);
                 result.count(value < lower[row] - margin || value > upper[row] + margin, &mut flags[row]);
             }

@@ -15,9 +15,9 @@ use std::time::Instant;
 
 use nalgebra::DVector;
 
-use self::active_set_qps::{ActiveSetQps, PrimalObjective};
+use self::active_set_qps::{ActiveSetQps, BaseValues, PrimalObjective};
 use self::freeze::Freeze;
-pub(crate) use self::held::{is_active, row_tolerance, HeldRows};
+pub(crate) use self::held::{is_active, row_tolerance, CheckValues, HeldRows};
 use self::least_squares::LeastSquares;
 use self::subspace::Subspace;
 use super::active_set::Status;
@@ -146,9 +146,8 @@ pub(crate) struct Cascade {
     trial: DVector<f64>,
     /// Row values, length max(n, all row counts).
     values: Vec<f64>,
-    /// The level's own inequality values at its candidate, as its check
-    /// took them; length of the largest inequality row count.
-    own_values: Vec<f64>,
+    /// The row values the last check of a candidate took there.
+    checked: CheckValues,
     /// The last level needed no QP and its basis update was left for the
     /// final level, which may not need it (its rank; 0 when none is left).
     deferred_rank: usize,
@@ -186,7 +185,7 @@ impl Cascade {
             freeze: Freeze::new(n),
             trial: DVector::zeros(n),
             values: vec![0.0; values_length],
-            own_values: vec![0.0; max_inequality_rows],
+            checked: CheckValues::new(shapes),
             deferred_rank: 0,
             feasibility_first: vec![true; shapes.len()],
         }
@@ -245,7 +244,7 @@ impl Cascade {
             own,
             problem.candidate,
             self.clarabel.working_mut(),
-            &mut self.own_values,
+            &mut self.checked,
         );
 
         let mut status = LevelStatus::Optimal;
@@ -289,7 +288,7 @@ impl Cascade {
         // Without a QP, x₀ is the candidate the check multiplied the
         // level's own rows at.
         let rows = level.inequality_rows();
-        let own_values = (own == OwnRows::Hard && !needs_qp).then_some(&self.own_values[..rows]);
+        let own_values = (own == OwnRows::Hard && !needs_qp).then_some(&self.checked.own[..rows]);
         let state = &mut self.state;
         let (slack_norm, met) = state.held.hold(
             level,
@@ -456,7 +455,7 @@ impl Cascade {
     /// that meets every held and own row. The answer goes to `trial`;
     /// `Infeasible` means the level's slack cannot be zero. With
     /// `own_checked`, the level's check took its own rows' values at the
-    /// least-squares point (`own_values`).
+    /// least-squares point.
     #[allow(clippy::too_many_arguments)]
     fn proximal_stage(
         &mut self,
@@ -470,14 +469,13 @@ impl Cascade {
         let problem = self.state.problem(levels, index, settings);
         let columns = problem.subspace.freedom - rank;
         if !self.use_clarabel {
-            let own_values = own_checked.then_some(&self.own_values[..]);
             let outcome = self.active_set.run_dual(
                 &problem,
                 OwnRows::Hard,
                 rank,
                 columns,
                 &mut self.memory,
-                own_values,
+                BaseValues { held: &self.checked.held, own: own_checked.then_some(&self.checked.own) },
                 &mut self.trial,
             );
             stats.active_set = true;
@@ -550,7 +548,7 @@ impl Cascade {
             OwnRows::Skip,
             problem.candidate,
             self.clarabel.working_mut(),
-            &mut self.values,
+            &mut self.checked,
         );
         if violated.total > 0 {
             return false;
@@ -596,7 +594,7 @@ impl Cascade {
             rank,
             columns,
             &mut self.memory,
-            None,
+            BaseValues { held: &self.checked.held, own: None },
             &mut self.trial,
         );
         self.state.subspace.rotation_pending = false;
@@ -630,7 +628,7 @@ impl Cascade {
                 0,
                 freedom,
                 &mut self.memory,
-                None,
+                BaseValues { held: &self.checked.held, own: None },
                 &mut self.trial,
             );
             stats.active_set = true;

@@ -22,7 +22,7 @@ use nalgebra::DVector;
 
 use self::workspace::QpWorkspace;
 use super::active_set::{Role, RowHint};
-use super::cascade::{is_active, row_tolerance, OwnRows, Problem};
+use super::cascade::{is_active, row_tolerance, CheckValues, OwnRows, Problem};
 use super::validate::LevelShape;
 use super::warm_start::{active_hint, QpSolverKind, WarmStart};
 use super::{dense, HqpSettings, LevelStatus};
@@ -101,6 +101,8 @@ pub(crate) struct ClarabelPath {
     row_buffer: Vec<f64>,
     /// Row values, length of the largest inequality row count.
     values: Vec<f64>,
+    /// The row values of the last check of an answer.
+    checked: CheckValues,
     /// QP base point, length n.
     base: DVector<f64>,
     /// First-stage answer of a least-squares QP: coordinates (length n) and
@@ -142,6 +144,7 @@ impl ClarabelPath {
             max_inequality_rows,
             row_buffer: vec![0.0; n],
             values: vec![0.0; n.max(max_inequality_rows)],
+            checked: CheckValues::new(shapes),
             base: DVector::zeros(n),
             trust_center: vec![0.0; n],
             fallback: DVector::zeros(n),
@@ -310,7 +313,7 @@ impl ClarabelPath {
                 return (LevelStatus::NumericalError, iterations);
             }
             let violated =
-                problem.flag_violations(spec.own, trial, &mut self.working, &mut self.values);
+                problem.flag_violations(spec.own, trial, &mut self.working, &mut self.checked);
             if violated.new == 0 {
                 self.remember_active(problem, spec.own, trial, memory);
                 return (status, iterations);
