@@ -99,7 +99,9 @@
 //! Every inequality row's nonzeros are gathered once per solve (only their
 //! values when the nonzero pattern is the last solve's), so the row values
 //! `C x` (taken at every level and active-set step) and the projected
-//! normals `Zᵀc` cost what the rows hold.
+//! normals `Zᵀc` cost what the rows hold. A row check keeps the values it
+//! takes: every dual QP around the checked point starts from them, and a
+//! level whose candidate became x₀ without a QP is held at them.
 //!
 //! # Tolerances
 //!
