@@ -27,6 +27,9 @@ source_dir="$out/base-source"
 # The base binary reads its stacks and model from the tree it was built
 # in, so that tree stays until the runs are done.
 git worktree remove --force "$source_dir" 2>/dev/null || rm -rf "$source_dir"
+# A worktree whose directory went away without git (a cleaned target/)
+# stays registered and would refuse the new one.
+git worktree prune
 git worktree add --quiet --detach "$source_dir" "$commit"
 trap 'git worktree remove --force "$source_dir" 2>/dev/null || true' EXIT
 
