@@ -9,9 +9,9 @@ use super::{dense, slopes_along, ActiveSet, Limits, Outcome, Space, Status, DEPE
 
 /// The factorisation of the active normals N = J₁ R.
 pub(super) struct DualFactors {
-    /// J (columns × columns, leading dimension columns): orthogonal; its
-    /// first q columns span the active normals.
-    j: Vec<f64>,
+    /// J (columns × columns): orthogonal; its first q columns span the
+    /// active normals.
+    j: OrthogonalFactor,
     /// R (q × q upper triangular, leading dimension columns).
     r: Vec<f64>,
     /// `d = Jᵀ n` of the row being added.
@@ -29,7 +29,7 @@ impl DualFactors {
     /// Buffers for at most n coordinates.
     pub(super) fn new(n: usize) -> Self {
         Self {
-            j: vec![0.0; n * n],
+            j: OrthogonalFactor { entries: vec![0.0; n * n], start: vec![0; n] },
             r: vec![0.0; n * n],
             d: vec![0.0; n],
             direction: vec![0.0; n],
@@ -75,11 +75,7 @@ impl ActiveSet {
         let count = self.list.rows.len();
         self.reset(space);
         self.dual.active.clear();
-        let j = &mut self.dual.j[..columns * columns];
-        j.fill(0.0);
-        for k in 0..columns {
-            j[k + k * columns] = 1.0;
-        }
+        self.dual.j.reset(columns);
         let mut warm_phase = self.list.rows.iter().any(|row| row.hint != RowHint::Free);
         if warm_phase {
             for i in 0..count {
@@ -231,11 +227,7 @@ impl ActiveSet {
         let q = self.dual.active.len();
         let normal = &self.list.normals[p * n..p * n + columns];
         for column in 0..columns {
-            self.dual.d[column] = sign
-                * dense::dot(
-                    &self.dual.j[column * columns..(column + 1) * columns],
-                    normal,
-                );
+            self.dual.d[column] = sign * self.dual.j.column_dot(columns, column, normal);
         }
         let direction = &mut self.dual.direction[..columns];
         direction.fill(0.0);
@@ -244,10 +236,7 @@ impl ActiveSet {
             let factor = self.dual.d[column];
             tail += factor * factor;
             if factor != 0.0 {
-                let source = &self.dual.j[column * columns..(column + 1) * columns];
-                for (value, entry) in direction.iter_mut().zip(source) {
-                    *value += factor * entry;
-                }
+                self.dual.j.add_column(columns, column, factor, direction);
             }
         }
         self.dual.rates[..q].copy_from_slice(&self.dual.d[..q]);
@@ -354,7 +343,7 @@ impl ActiveSet {
             let (cosine, sine) = (a / h, b / h);
             self.dual.d[column - 1] = h;
             self.dual.d[column] = 0.0;
-            rotate_columns(&mut self.dual.j, columns, column - 1, column, cosine, sine);
+            self.dual.j.rotate(columns, column - 1, column, cosine, sine);
         }
         if self.dual.d[q] == 0.0 || !self.dual.d[q].is_finite() {
             return false;
@@ -397,26 +386,83 @@ impl ActiveSet {
                 r[position + later * columns] = cosine * upper + sine * lower;
                 r[position + 1 + later * columns] = -sine * upper + cosine * lower;
             }
-            rotate_columns(
-                &mut self.dual.j,
-                columns,
-                position,
-                position + 1,
-                cosine,
-                sine,
-            );
+            self.dual.j.rotate(columns, position, position + 1, cosine, sine);
         }
     }
 }
 
-/// Rotates columns `a` and `b` of the column-major `matrix` (leading
-/// dimension `stride`, `stride` rows): `(a, b) ← (c·a + s·b, −s·a + c·b)`.
-fn rotate_columns(matrix: &mut [f64], stride: usize, a: usize, b: usize, cosine: f64, sine: f64) {
+/// The dual method's J, column-major with leading dimension `columns`,
+/// stored from each column's first possible nonzero on. J starts as the
+/// identity and its columns mix only by plane rotations, so a column's
+/// nonzeros start at the earliest start of the columns it was rotated
+/// with: after q additions column c ≥ q starts near row c − q, and the
+/// rows above are neither written nor multiplied.
+struct OrthogonalFactor {
+    entries: Vec<f64>,
+    /// First row of each column that may be nonzero.
+    start: Vec<usize>,
+}
+
+/// The multiple of 8 at or before `row`: a `dense::dot` from there puts
+/// every entry in the lane it takes in a dot over the whole column, so a
+/// dot that skips the leading zeros is the same to the bit.
+fn aligned(row: usize) -> usize {
+    row & !7
+}
+
+impl OrthogonalFactor {
+    /// J = I over `columns` coordinates. Each column is written from the
+    /// multiple of 8 before its diagonal on; the rows above are never read
+    /// (a rotation that reaches them zeroes them first).
+    fn reset(&mut self, columns: usize) {
+        for column in 0..columns {
+            self.start[column] = column;
+            let entries = &mut self.entries[column * columns..(column + 1) * columns];
+            entries[aligned(column)..].fill(0.0);
+            entries[column] = 1.0;
+        }
+    }
+
+    /// `J[:, column] · v`, `v` of length `columns`.
+    fn column_dot(&self, columns: usize, column: usize, v: &[f64]) -> f64 {
+        let first = aligned(self.start[column]);
+        dense::dot(&self.entries[column * columns + first..(column + 1) * columns], &v[first..columns])
+    }
+
+    /// `target += factor · J[:, column]`, `target` of length `columns`.
+    fn add_column(&self, columns: usize, column: usize, factor: f64, target: &mut [f64]) {
+        let first = self.start[column];
+        let source = &self.entries[column * columns + first..(column + 1) * columns];
+        for (value, entry) in target[first..columns].iter_mut().zip(source) {
+            *value += factor * entry;
+        }
+    }
+
+    /// Rotates columns `a < b`: `(a, b) ← (c·a + s·b, −s·a + c·b)`, over
+    /// the rows where either may be nonzero.
+    fn rotate(&mut self, columns: usize, a: usize, b: usize, cosine: f64, sine: f64) {
+        let first = self.start[a].min(self.start[b]);
+        for column in [a, b] {
+            let start = self.start[column];
+            if first < start {
+                // From the aligned row on, which a dot of this column reads.
+                self.entries[column * columns + aligned(first)..column * columns + start].fill(0.0);
+                self.start[column] = first;
+            }
+        }
+        rotate_columns(&mut self.entries, columns, first, a, b, cosine, sine);
+    }
+}
+
+/// Rotates rows `first..stride` of columns `a` and `b` of the column-major
+/// `matrix` (leading dimension `stride`): `(a, b) ← (c·a + s·b, −s·a +
+/// c·b)`.
+fn rotate_columns(matrix: &mut [f64], stride: usize, first: usize, a: usize, b: usize, cosine: f64, sine: f64) {
     debug_assert!(a < b);
     let (head, tail) = matrix.split_at_mut(b * stride);
-    let first = &mut head[a * stride..(a + 1) * stride];
-    let second = &mut tail[..stride];
-    for (x, y) in first.iter_mut().zip(second.iter_mut()) {
+    let first_column = &mut head[a * stride + first..(a + 1) * stride];
+    let second_column = &mut tail[first..stride];
+    for (x, y) in first_column.iter_mut().zip(second_column.iter_mut()) {
         let (u, v) = (*x, *y);
         *x = cosine * u + sine * v;
         *y = -sine * u + cosine * v;
