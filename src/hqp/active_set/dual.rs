@@ -23,11 +23,13 @@ pub(super) struct DualFactors {
     multipliers: Vec<f64>,
     /// Listed rows in the active set, in the order of the columns of R.
     active: Vec<usize>,
+    /// Listed rows with a hint, in list order: the rows of the warm phase.
+    hinted: Vec<usize>,
 }
 
 impl DualFactors {
-    /// Buffers for at most n coordinates.
-    pub(super) fn new(n: usize) -> Self {
+    /// Buffers for at most n coordinates and `total_rows` listed rows.
+    pub(super) fn new(n: usize, total_rows: usize) -> Self {
         Self {
             j: OrthogonalFactor { entries: vec![0.0; n * n], start: vec![0; n] },
             r: vec![0.0; n * n],
@@ -36,6 +38,7 @@ impl DualFactors {
             rates: vec![0.0; n],
             multipliers: vec![0.0; n + 1],
             active: Vec::with_capacity(n + 1),
+            hinted: Vec::with_capacity(total_rows),
         }
     }
 }
@@ -76,14 +79,14 @@ impl ActiveSet {
         self.reset(space);
         self.dual.active.clear();
         self.dual.j.reset(columns);
-        let mut warm_phase = self.list.rows.iter().any(|row| row.hint != RowHint::Free);
-        if warm_phase {
-            for i in 0..count {
-                if self.list.rows[i].hint != RowHint::Free {
-                    self.list.project(space, i);
-                }
+        self.dual.hinted.clear();
+        for i in 0..count {
+            if self.list.rows[i].hint != RowHint::Free {
+                self.list.project(space, i);
+                self.dual.hinted.push(i);
             }
         }
+        let mut warm_phase = !self.dual.hinted.is_empty();
         let mut iterations: u32 = 0;
         loop {
             let Some(violation) = self.most_violated(warm_phase) else {
@@ -263,22 +266,21 @@ impl ActiveSet {
     }
 
     /// Updates the row values after a step `t` along the primal direction:
-    /// in the warm phase only the rows with a projected normal (the others
-    /// are not looked at until every row is refreshed), else all of them.
+    /// in the warm phase only the hinted rows, the only ones projected then
+    /// (the others are not looked at until every row is refreshed), else
+    /// all of them.
     fn advance_values(&mut self, space: &Space, t: f64, warm_phase: bool) {
         let n = self.n;
         let columns = space.columns;
         let count = self.list.rows.len();
         self.values_at_x = false;
         if warm_phase {
-            for i in 0..count {
-                if self.list.has_normal[i] {
-                    let change = dense::dot(
-                        &self.list.normals[i * n..i * n + columns],
-                        &self.dual.direction[..columns],
-                    );
-                    self.list.values[i] += t * change;
-                }
+            for &i in &self.dual.hinted {
+                let change = dense::dot(
+                    &self.list.normals[i * n..i * n + columns],
+                    &self.dual.direction[..columns],
+                );
+                self.list.values[i] += t * change;
             }
         } else {
             slopes_along(
@@ -296,10 +298,21 @@ impl ActiveSet {
     /// The free row with the largest violation relative to its norm
     /// (hinted rows only in the warm phase).
     fn most_violated(&self, warm_only: bool) -> Option<Violation> {
+        if warm_only {
+            self.most_violated_of(self.dual.hinted.iter().copied())
+        } else {
+            self.most_violated_of(0..self.list.rows.len())
+        }
+    }
+
+    /// [`most_violated`](Self::most_violated) among `candidates`, listed
+    /// in increasing order (the first of equal scores wins).
+    fn most_violated_of(&self, candidates: impl Iterator<Item = usize>) -> Option<Violation> {
         let mut best: Option<Violation> = None;
         let mut best_score = 0.0;
-        for (i, row) in self.list.rows.iter().enumerate() {
-            if self.list.state[i] != RowState::Free || (warm_only && row.hint == RowHint::Free) {
+        for i in candidates {
+            let row = &self.list.rows[i];
+            if self.list.state[i] != RowState::Free {
                 continue;
             }
             let value = self.list.values[i];

@@ -158,7 +158,7 @@ impl ActiveSet {
             z: vec![0.0; n],
             x: vec![0.0; n],
             dx: vec![0.0; n],
-            dual: DualFactors::new(n),
+            dual: DualFactors::new(n, total_rows),
             objective: Objective::new(n, max_objective_rows),
             working: WorkingSet::new(n, total_rows, wide),
             face: FaceWork::new(n, stacked_rows, wide),
