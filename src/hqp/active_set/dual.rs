@@ -481,3 +481,68 @@ fn rotate_columns(matrix: &mut [f64], stride: usize, first: usize, a: usize, b: 
         *y = -sine * u + cosine * v;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A reproducible stream of numbers in (−1, 1).
+    fn stream(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        }
+    }
+
+    #[test]
+    fn the_stored_part_of_j_is_the_dense_j_to_the_bit() {
+        // The dual method's pattern: additions rotate adjacent columns
+        // from the last one up, drops from a position down; garbage in
+        // the entries never written must not show. 37 columns: the
+        // aligned starts fall inside columns.
+        let columns = 37;
+        let mut next = stream(7);
+        let mut dense_j = vec![0.0; columns * columns];
+        for k in 0..columns {
+            dense_j[k + k * columns] = 1.0;
+        }
+        let mut stored = OrthogonalFactor { entries: vec![f64::NAN; columns * columns], start: vec![0; columns] };
+        stored.reset(columns);
+        let mut rotate_both = |a: usize, b: usize, next: &mut dyn FnMut() -> f64| {
+            let angle = next() * 3.0;
+            let (cosine, sine) = (angle.cos(), angle.sin());
+            rotate_columns(&mut dense_j, columns, 0, a, b, cosine, sine);
+            stored.rotate(columns, a, b, cosine, sine);
+        };
+        for q in 0..6 {
+            for column in (q + 1..columns).rev() {
+                rotate_both(column - 1, column, &mut next);
+            }
+            if q == 3 {
+                for position in 1..q {
+                    rotate_both(position, position + 1, &mut next);
+                }
+            }
+        }
+        let v: Vec<f64> = (0..columns).map(|_| next()).collect();
+        for column in 0..columns {
+            let start = stored.start[column];
+            let dense_column = &dense_j[column * columns..(column + 1) * columns];
+            assert!(dense_column[..start].iter().all(|&entry| entry == 0.0), "column {column} above its start");
+            for row in start..columns {
+                assert_eq!(stored.entries[column * columns + row].to_bits(), dense_column[row].to_bits(), "({row}, {column})");
+            }
+            assert_eq!(stored.column_dot(columns, column, &v).to_bits(), dense::dot(dense_column, &v).to_bits(), "dot of column {column}");
+            let (mut from_stored, mut from_dense) = (vec![0.0; columns], vec![0.0; columns]);
+            stored.add_column(columns, column, 0.5, &mut from_stored);
+            for (value, entry) in from_dense.iter_mut().zip(dense_column) {
+                *value += 0.5 * entry;
+            }
+            assert_eq!(from_stored, from_dense, "axpy of column {column}");
+        }
+        // After six additions a column starts at most six rows above its
+        // diagonal: the rows above are what the structure saves.
+        assert!((6..columns).all(|column| stored.start[column] + 6 >= column));
+    }
+}
