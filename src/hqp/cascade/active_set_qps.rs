@@ -257,6 +257,7 @@ impl ActiveSetQps {
         let tolerance = problem.settings.feasibility_tolerance;
         let held = problem.held;
         let hints = memory.hints(problem.index, solver);
+        let point = problem.subspace.point.as_slice();
         self.solver.clear();
         let last = problem.listed_levels(own);
         for (level_index, level) in problem.levels.iter().enumerate().take(last) {
@@ -267,26 +268,31 @@ impl ActiveSetQps {
             let own_level = level_index >= held.count();
             let sparse = &held.sparse()[level_index];
             let (lower_bounds, upper_bounds) = held.bounds(level_index, level);
+            let norms = held.row_norms(level_index);
+            let level_hints = &hints[level_index];
+            let level_base_values = base_values.and_then(|values| {
+                if own_level {
+                    values.own
+                } else {
+                    Some(&values.held[level_index][..])
+                }
+            });
+            let soft = own_level && own == OwnRows::Elastic;
+            // As in the Clarabel path: x₀ must be feasible.
+            let contain = contain_point && !own_level;
             for row in 0..rows {
                 let (lower, upper) = (lower_bounds[row], upper_bounds[row]);
                 if !is_active(lower, upper) {
                     continue;
                 }
                 let margin = row_tolerance(tolerance, lower, upper);
-                let mut base_value = base_values.and_then(|values| {
-                    if own_level {
-                        values.own.map(|own| own[row])
-                    } else {
-                        Some(values.held[level_index][row])
-                    }
-                });
-                let (lower, upper, role) = if own_level && own == OwnRows::Elastic {
+                let mut base_value = level_base_values.map(|values| values[row]);
+                let (lower, upper, role) = if soft {
                     (lower, upper, Role::Soft)
                 } else {
                     let (mut lower, mut upper) = (lower - margin, upper + margin);
-                    if contain_point && !own_level {
-                        // As in the Clarabel path: x₀ must be feasible.
-                        let value = sparse.row_dot(row, problem.subspace.point.as_slice());
+                    if contain {
+                        let value = sparse.row_dot(row, point);
                         lower = lower.min(value);
                         upper = upper.max(value);
                         // The primal solver starts at x₀: it need not take
@@ -303,11 +309,11 @@ impl ActiveSetQps {
                     lower,
                     upper,
                     role,
-                    norm: held.row_norm(level_index, row),
+                    norm: norms[row],
                     tolerance: TERMINATION * margin,
                     margin,
                     tight: 2.0 * margin,
-                    hint: hints[level_index][row],
+                    hint: level_hints[row],
                     base_value,
                 });
                 if !pushed {

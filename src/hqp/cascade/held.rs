@@ -121,6 +121,11 @@ impl HeldRows {
         self.row_norms[level][row]
     }
 
+    /// ‖c‖ of every inequality row of level `level`.
+    pub(crate) fn row_norms(&self, level: usize) -> &[f64] {
+        &self.row_norms[level]
+    }
+
     /// The held bounds of row `row` of the held level `level`.
     pub(crate) fn held_bounds(&self, level: usize, row: usize) -> (f64, f64) {
         (self.lower[level][row], self.upper[level][row])
