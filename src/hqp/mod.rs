@@ -51,6 +51,10 @@
 //!    of the level's optimal set would do: the set, not the point, is what
 //!    the lower levels see). Rows enter only when they matter: the dual
 //!    method adds violated rows, the primal one rows that block a step.
+//!    The primal method's QR of its working rows is kept in compact
+//!    Householder form, and past a few iterations with an explicit Q
+//!    updated by a reflector per row that joins and rotations per row that
+//!    leaves (`active_set::updated_qr`).
 //!    After the last level's least-squares QP, its answer moves, in the
 //!    directions neither its objective nor its binding rows see, halfway
 //!    from the working rows that do not bind to the nearest bound ahead,

@@ -201,9 +201,8 @@ impl ActiveSet {
         let Some(position) = leaving else {
             return false;
         };
-        let j = self.working.hard.remove(position);
+        let j = self.working.remove_hard(position);
         self.list.state[j] = RowState::Free;
-        self.working.factored = self.working.factored.min(position);
         self.list.state[i] = RowState::Active(side);
         self.working.hard.push(i);
         true

@@ -23,6 +23,15 @@ pub(super) struct WorkingSet {
     /// The first reflector recomputed since the face matrix was last
     /// brought up to date (`usize::MAX`: none).
     pub(super) changed_from: usize,
+    /// The QR is `G = Q [R; 0]` with Q in `q`, R in the upper triangle of
+    /// `factor` (see the `updated_qr` module), over `columns` coordinates.
+    pub(super) explicit: bool,
+    pub(super) columns: usize,
+    /// Q (columns × columns, column-major) in the explicit form.
+    pub(super) q: Vec<f64>,
+    /// Scratch of length n, free between calls.
+    pub(super) scratch: Vec<f64>,
+    pub(super) column_scratch: Vec<f64>,
 }
 
 impl WorkingSet {
@@ -36,13 +45,53 @@ impl WorkingSet {
             factor: vec![0.0; n * total_rows.max(n)],
             tau: vec![0.0; wide],
             changed_from: 0,
+            explicit: false,
+            columns: 0,
+            q: vec![0.0; n * n],
+            scratch: vec![0.0; n],
+            column_scratch: vec![0.0; n],
         }
+    }
+
+    /// Appends the signed normal `sign · normal` as position `position` of
+    /// the compact form: through the earlier reflectors, then a reflector
+    /// of its own. Returns false if the part of g outside the working span
+    /// is at most `threshold`.
+    pub(super) fn append_compact(&mut self, position: usize, normal: &[f64], sign: f64, threshold: f64, columns: usize) -> bool {
+        let (done, rest) = self.factor.split_at_mut(position * columns);
+        let column = &mut rest[..columns];
+        for (value, entry) in column.iter_mut().zip(normal) {
+            *value = sign * entry;
+        }
+        for step in 0..position {
+            let tail = &done[step * columns + step + 1..(step + 1) * columns];
+            dense::apply_reflector(tail, self.tau[step], &mut column[step..]);
+        }
+        let remaining = if position < columns {
+            dense::dot(&column[position..], &column[position..]).sqrt()
+        } else {
+            0.0
+        };
+        if remaining.is_nan() || remaining <= threshold {
+            return false;
+        }
+        self.tau[position] = dense::make_reflector(&mut column[position..]);
+        true
     }
 
     /// `v[..k] ← R⁻¹ Q₁ᵀ v` for the first `k` factored working normals G
     /// (the coefficients of v's part in their span, `v ≈ G c`); `v` has
     /// `columns` entries and the rest of it is left as scratch.
-    pub(super) fn coefficients(&self, columns: usize, k: usize, v: &mut [f64]) {
+    pub(super) fn coefficients(&mut self, columns: usize, k: usize, v: &mut [f64]) {
+        if self.explicit {
+            // Q₁ᵀ v, then R⁻¹.
+            for column in 0..k {
+                self.scratch[column] = dense::dot(&self.q[column * columns..(column + 1) * columns], &v[..columns]);
+            }
+            v[..k].copy_from_slice(&self.scratch[..k]);
+            dense::solve_upper(&self.factor, columns, k, &mut v[..k]);
+            return;
+        }
         for step in 0..k {
             let tail = &self.factor[step * columns + step + 1..(step + 1) * columns];
             dense::apply_reflector(tail, self.tau[step], &mut v[step..]);
@@ -50,12 +99,27 @@ impl WorkingSet {
         dense::solve_upper(&self.factor, columns, k, &mut v[..k]);
     }
 
-    /// Empties the working set.
+    /// Empties the working set (back to the compact form).
     pub(super) fn clear(&mut self) {
         self.hard.clear();
         self.factored = 0;
         self.soft.clear();
         self.changed_from = 0;
+        self.explicit = false;
+    }
+
+    /// Removes hard working position `position` and returns its row; the
+    /// factorisation keeps what stays valid (compact: the positions before
+    /// it; explicit: all, updated).
+    pub(super) fn remove_hard(&mut self, position: usize) -> usize {
+        let factored = self.factored.min(self.hard.len());
+        if self.explicit && position < factored {
+            self.remove_explicit(position, factored);
+            self.factored = factored - 1;
+        } else {
+            self.factored = factored.min(position);
+        }
+        self.hard.remove(position)
     }
 }
 
@@ -132,7 +196,9 @@ impl ActiveSet {
     /// columns before `factored` are still valid (a Householder QR of a
     /// column prefix does not depend on later columns), so appending a row
     /// costs O(columns · k) and releasing row p refactors only the columns
-    /// after p. A row whose normal lies in the span of the earlier ones
+    /// after p (in the explicit form of the `updated_qr` module a release
+    /// updates the factorisation at once, and only new rows are appended
+    /// here). A row whose normal lies in the span of the earlier ones
     /// leaves the working set and is set aside (`Ignored`: its value moves
     /// with the working rows, so it stays as met as it is now).
     /// Returns the working-set size.
@@ -147,29 +213,18 @@ impl ActiveSet {
             } else {
                 -1.0
             };
-            let (done, rest) = self.working.factor.split_at_mut(position * columns);
-            let column = &mut rest[..columns];
-            for (value, normal) in column
-                .iter_mut()
-                .zip(&self.list.normals[i * n..i * n + columns])
-            {
-                *value = sign * normal;
-            }
-            for step in 0..position {
-                let tail = &done[step * columns + step + 1..(step + 1) * columns];
-                dense::apply_reflector(tail, self.working.tau[step], &mut column[step..]);
-            }
-            let remaining = if position < columns {
-                dense::dot(&column[position..], &column[position..]).sqrt()
+            let normal = &self.list.normals[i * n..i * n + columns];
+            let threshold = DEPENDENCE * self.list.normal_norms[i];
+            let joined = if self.working.explicit {
+                self.working.append_explicit(position, normal, sign, threshold)
             } else {
-                0.0
+                self.working.append_compact(position, normal, sign, threshold, columns)
             };
-            if remaining.is_nan() || remaining <= DEPENDENCE * self.list.normal_norms[i] {
+            if !joined {
                 self.list.state[i] = RowState::Ignored;
                 self.working.hard.remove(position);
                 continue;
             }
-            self.working.tau[position] = dense::make_reflector(&mut column[position..]);
             position += 1;
         }
         self.working.factored = self.working.hard.len();
@@ -184,7 +239,9 @@ impl ActiveSet {
         let m = self.objective.rows;
         let soft_rows = self.working.soft.len();
         let stacked_rows = m + soft_rows;
-        self.update_face_matrix(columns, k);
+        if !self.working.explicit {
+            self.update_face_matrix(columns, k);
+        }
         // The residual at z.
         let mut reference: f64 = 0.0;
         for row in 0..m {
@@ -293,11 +350,15 @@ impl ActiveSet {
             return;
         }
         // T = B₂ᵀ (width × rows), leading dimension width.
-        let stride = self.face.stride;
-        for row in 0..rows {
-            for column in 0..width {
-                self.face.t_factor[column + row * width] =
-                    self.face.stacked[row + (k + column) * stride];
+        if self.working.explicit {
+            self.face_matrix_explicit(rows, k, width);
+        } else {
+            let stride = self.face.stride;
+            for row in 0..rows {
+                for column in 0..width {
+                    self.face.t_factor[column + row * width] =
+                        self.face.stacked[row + (k + column) * stride];
+                }
             }
         }
         let rank = dense::householder_qr(
@@ -350,10 +411,43 @@ impl ActiveSet {
             dense::apply_reflector(tail, self.face.t_tau[step], &mut solution[step..]);
         }
         // p = Q [0; q]
+        if self.working.explicit {
+            let scratch = &mut self.face.scratch[..columns];
+            self.working.null_space_times(k, &self.face.step[k..columns], scratch);
+            self.face.step[..columns].copy_from_slice(scratch);
+            return;
+        }
         let p = &mut self.face.step[..columns];
         for step in (0..k).rev() {
             let tail = &self.working.factor[step * columns + step + 1..(step + 1) * columns];
             dense::apply_reflector(tail, self.working.tau[step], &mut p[step..]);
         }
+    }
+}
+
+impl ActiveSet {
+    /// `T = B₂ᵀ` for the explicit form, `B₂ = [M; soft normals] Q₂` with
+    /// Q₂ the `width` null-space columns of Q from `k` on: width × rows,
+    /// leading dimension width, into `face.t_factor`.
+    #[inline(never)]
+    fn face_matrix_explicit(&mut self, rows: usize, k: usize, width: usize) {
+        let n = self.n;
+        let m = self.objective.rows;
+        let columns = self.working.columns;
+        for offset in 0..width {
+            let q = self.working.null_space_column(k, offset);
+            for row in 0..m {
+                let mut sum = 0.0;
+                for (column, &entry) in q.iter().enumerate() {
+                    sum += self.objective.matrix[row + column * m] * entry;
+                }
+                self.face.t_factor[offset + row * width] = sum;
+            }
+            for (index, &i) in self.working.soft.iter().enumerate() {
+                self.face.t_factor[offset + (m + index) * width] =
+                    dense::dot(&self.list.normals[i * n..i * n + columns], q);
+            }
+        }
+        debug_assert_eq!(rows, m + self.working.soft.len());
     }
 }

@@ -40,6 +40,7 @@ mod face;
 mod primal;
 mod row_state;
 mod rows;
+mod updated_qr;
 
 pub(crate) use self::row_state::{Bound, Role, RowHint};
 pub(crate) use self::rows::Row;

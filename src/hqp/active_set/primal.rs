@@ -19,6 +19,12 @@ const STEP: f64 = 1e-14;
 /// fraction of the gradient scale: far above round-off (`MULTIPLIER`), so
 /// that a row whose true multiplier is zero is never taken for one.
 const BINDING: f64 = 1e-6;
+/// Iterations (crash rounds included) after which a walk switches the
+/// working set's QR to the explicit form (see the `updated_qr` module).
+/// Most QPs end in their crash's first rounds and never form Q, whose cost
+/// is that of a few iterations in the compact form; the value is measured
+/// (docs/experiments.md).
+const EXPLICIT_AFTER: u32 = 4;
 
 /// `½‖M z − t‖²`, the primal method's objective.
 pub(super) struct Objective {
@@ -87,6 +93,10 @@ impl ActiveSet {
             iterations += 1;
             if iterations > limits.max_iterations {
                 return Outcome::failed(iterations);
+            }
+            if !self.working.explicit && iterations > EXPLICIT_AFTER {
+                self.working.make_explicit(columns);
+                self.face.invalidate();
             }
             k = self.factor_working(columns);
             if !self.face_step(columns, k) {
@@ -331,9 +341,8 @@ impl ActiveSet {
         for position in (0..k).rev() {
             let i = self.working.hard[position];
             if self.face.lambda[position] * self.list.normal_norms[i] < -tolerance {
-                self.working.hard.remove(position);
+                self.working.remove_hard(position);
                 self.list.state[i] = RowState::Free;
-                self.working.factored = self.working.factored.min(position);
             }
         }
     }
@@ -343,9 +352,8 @@ impl ActiveSet {
     fn release(&mut self, position: usize, k: usize) {
         self.list.restore_ignored();
         if position < k {
-            let i = self.working.hard.remove(position);
+            let i = self.working.remove_hard(position);
             self.list.state[i] = RowState::Free;
-            self.working.factored = self.working.factored.min(position);
             return;
         }
         let i = self.working.soft.remove(position - k);
