@@ -29,7 +29,7 @@ pub(super) struct WorkingSet {
     pub(super) columns: usize,
     /// Q (columns × columns, column-major) in the explicit form.
     pub(super) q: Vec<f64>,
-    /// Scratch of length n, free between calls.
+    /// Two scratch vectors of length n, free between calls.
     pub(super) scratch: Vec<f64>,
     pub(super) column_scratch: Vec<f64>,
 }
