@@ -401,6 +401,42 @@ pub(crate) fn solve_upper(factor: &[f64], stride: usize, size: usize, rhs: &mut 
     }
 }
 
+/// Deletes column `position` of the `count × count` upper triangular `r`
+/// (column-major, leading dimension `stride`): the later columns move one
+/// to the left and plane rotations of rows (j, j + 1), j from `position`
+/// on, make the result triangular again. `rotate(j, c, s)` applies each
+/// rotation, `(j, j + 1) ← (c·j + s·(j + 1), −s·j + c·(j + 1))`, to the
+/// orthogonal factor's columns j and j + 1.
+pub(crate) fn delete_triangular_column(
+    r: &mut [f64],
+    stride: usize,
+    count: usize,
+    position: usize,
+    mut rotate: impl FnMut(usize, f64, f64),
+) {
+    for column in position..count - 1 {
+        for row in 0..=column + 1 {
+            r[row + column * stride] = r[row + (column + 1) * stride];
+        }
+    }
+    for j in position..count - 1 {
+        let (a, b) = (r[j + j * stride], r[j + 1 + j * stride]);
+        if b == 0.0 {
+            continue;
+        }
+        let h = (a * a + b * b).sqrt();
+        let (cosine, sine) = (a / h, b / h);
+        r[j + j * stride] = h;
+        r[j + 1 + j * stride] = 0.0;
+        for later in j + 1..count - 1 {
+            let (upper, lower) = (r[j + later * stride], r[j + 1 + later * stride]);
+            r[j + later * stride] = cosine * upper + sine * lower;
+            r[j + 1 + later * stride] = -sine * upper + cosine * lower;
+        }
+        rotate(j, cosine, sine);
+    }
+}
+
 /// `output = left · right` for column-major blocks: `left` is
 /// `rows × inner` (leading dimension `left_stride`), `right` is
 /// `inner × columns` (leading dimension `right_stride`), `output` is

@@ -376,31 +376,11 @@ impl ActiveSet {
         let q = self.dual.active.len();
         let removed = self.dual.active.remove(k);
         self.list.state[removed] = RowState::Free;
-        let r = &mut self.dual.r;
-        for position in k..q - 1 {
-            self.dual.multipliers[position] = self.dual.multipliers[position + 1];
-            for row in 0..=position + 1 {
-                r[row + position * columns] = r[row + (position + 1) * columns];
-            }
-        }
-        for position in k..q - 1 {
-            let a = r[position + position * columns];
-            let b = r[position + 1 + position * columns];
-            if b == 0.0 {
-                continue;
-            }
-            let h = (a * a + b * b).sqrt();
-            let (cosine, sine) = (a / h, b / h);
-            r[position + position * columns] = h;
-            r[position + 1 + position * columns] = 0.0;
-            for later in position + 1..q - 1 {
-                let upper = r[position + later * columns];
-                let lower = r[position + 1 + later * columns];
-                r[position + later * columns] = cosine * upper + sine * lower;
-                r[position + 1 + later * columns] = -sine * upper + cosine * lower;
-            }
-            self.dual.j.rotate(columns, position, position + 1, cosine, sine);
-        }
+        self.dual.multipliers.copy_within(k + 1..q, k);
+        let DualFactors { r, j, .. } = &mut self.dual;
+        dense::delete_triangular_column(r, columns, q, k, |position, cosine, sine| {
+            j.rotate(columns, position, position + 1, cosine, sine);
+        });
     }
 }
 
@@ -485,15 +465,7 @@ fn rotate_columns(matrix: &mut [f64], stride: usize, first: usize, a: usize, b: 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A reproducible stream of numbers in (−1, 1).
-    fn stream(seed: u64) -> impl FnMut() -> f64 {
-        let mut state = seed;
-        move || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        }
-    }
+    use crate::hqp::active_set::test_stream as stream;
 
     #[test]
     fn the_stored_part_of_j_is_the_dense_j_to_the_bit() {

@@ -67,12 +67,7 @@ impl WorkingSet {
             let tail = &done[step * columns + step + 1..(step + 1) * columns];
             dense::apply_reflector(tail, self.tau[step], &mut column[step..]);
         }
-        let remaining = if position < columns {
-            dense::dot(&column[position..], &column[position..]).sqrt()
-        } else {
-            0.0
-        };
-        if remaining.is_nan() || remaining <= threshold {
+        if !outside_span_exceeds(column, position, threshold) {
             return false;
         }
         self.tau[position] = dense::make_reflector(&mut column[position..]);
@@ -121,6 +116,19 @@ impl WorkingSet {
         }
         self.hard.remove(position)
     }
+}
+
+/// Whether a new working normal, rotated into the working set's frame
+/// (`rotated`: its entries from `position` on are its part outside the
+/// span of the `position` rows before it), has more than `threshold`
+/// outside that span; a NaN part has not.
+pub(super) fn outside_span_exceeds(rotated: &[f64], position: usize, threshold: f64) -> bool {
+    let remaining = if position < rotated.len() {
+        dense::dot(&rotated[position..], &rotated[position..]).sqrt()
+    } else {
+        0.0
+    };
+    !(remaining.is_nan() || remaining <= threshold)
 }
 
 /// Scratch of a face solve (minimum-norm least squares on the working

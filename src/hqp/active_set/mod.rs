@@ -297,3 +297,13 @@ fn slopes_along(list: &mut RowList, dx: &mut [f64], space: &Space, p: &[f64]) {
     space.basis.add_combination(dx, p);
     list.products(space, dx, true);
 }
+
+/// A reproducible stream of numbers in (−1, 1) for the unit tests.
+#[cfg(test)]
+fn test_stream(seed: u64) -> impl FnMut() -> f64 {
+    let mut state = seed;
+    move || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}

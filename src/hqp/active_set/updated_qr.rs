@@ -13,7 +13,7 @@
 //! `[M; soft] Q₂` over the null-space columns left, and the step `Q₂ q`.
 //! The switch lasts until the working set is cleared (the next solve).
 
-use super::face::WorkingSet;
+use super::face::{outside_span_exceeds, WorkingSet};
 use super::dense;
 
 impl WorkingSet {
@@ -54,12 +54,7 @@ impl WorkingSet {
         for (column, value) in scratch.iter_mut().enumerate() {
             *value = sign * dense::dot(&q[column * columns..(column + 1) * columns], &normal[..columns]);
         }
-        let remaining = if position < columns {
-            dense::dot(&scratch[position..], &scratch[position..]).sqrt()
-        } else {
-            0.0
-        };
-        if remaining.is_nan() || remaining <= threshold {
+        if !outside_span_exceeds(scratch, position, threshold) {
             return false;
         }
         let tau = dense::make_reflector(&mut scratch[position..]);
@@ -99,27 +94,9 @@ impl WorkingSet {
     #[inline(never)]
     pub(super) fn remove_explicit(&mut self, position: usize, k: usize) {
         let columns = self.columns;
-        let r = &mut self.factor;
-        for column in position..k - 1 {
-            for row in 0..=column + 1 {
-                r[row + column * columns] = r[row + (column + 1) * columns];
-            }
-        }
-        for j in position..k - 1 {
-            let (a, b) = (r[j + j * columns], r[j + 1 + j * columns]);
-            if b == 0.0 {
-                continue;
-            }
-            let h = (a * a + b * b).sqrt();
-            let (cosine, sine) = (a / h, b / h);
-            r[j + j * columns] = h;
-            r[j + 1 + j * columns] = 0.0;
-            for later in j + 1..k - 1 {
-                let (upper, lower) = (r[j + later * columns], r[j + 1 + later * columns]);
-                r[j + later * columns] = cosine * upper + sine * lower;
-                r[j + 1 + later * columns] = -sine * upper + cosine * lower;
-            }
-            let (head, tail) = self.q.split_at_mut((j + 1) * columns);
+        let q = &mut self.q;
+        dense::delete_triangular_column(&mut self.factor, columns, k, position, |j, cosine, sine| {
+            let (head, tail) = q.split_at_mut((j + 1) * columns);
             let first = &mut head[j * columns..];
             let second = &mut tail[..columns];
             for (x, y) in first.iter_mut().zip(second.iter_mut()) {
@@ -127,7 +104,7 @@ impl WorkingSet {
                 *x = cosine * u + sine * v;
                 *y = -sine * u + cosine * v;
             }
-        }
+        });
     }
 
     /// `out = Q [0; q]`: the combination of Q's columns from `k` on with
@@ -158,15 +135,7 @@ impl WorkingSet {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A reproducible stream of numbers in (−1, 1).
-    fn stream(seed: u64) -> impl FnMut() -> f64 {
-        let mut state = seed;
-        move || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        }
-    }
+    use crate::hqp::active_set::test_stream as stream;
 
     #[test]
     fn the_explicit_form_stays_a_qr_of_the_working_normals() {
