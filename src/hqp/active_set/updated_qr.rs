@@ -12,6 +12,8 @@
 //! a row that leaves O((k − p) · columns) rotations, the face matrix is
 //! `[M; soft] Q₂` over the null-space columns left, and the step `Q₂ q`.
 //! The switch lasts until the working set is cleared (the next solve).
+//! These functions run in long walks only and are kept out of line
+//! (`#[inline(never)]`), away from the compact path's code.
 
 use super::face::{outside_span_exceeds, WorkingSet};
 use super::dense;
