@@ -401,6 +401,21 @@ pub(crate) fn solve_upper(factor: &[f64], stride: usize, size: usize, rhs: &mut 
     }
 }
 
+/// Rotates rows `first..stride` of columns `a` and `b` of the column-major
+/// `matrix` (leading dimension `stride`): `(a, b) ← (c·a + s·b, −s·a +
+/// c·b)`.
+pub(crate) fn rotate_columns(matrix: &mut [f64], stride: usize, first: usize, a: usize, b: usize, cosine: f64, sine: f64) {
+    debug_assert!(a < b);
+    let (head, tail) = matrix.split_at_mut(b * stride);
+    let first_column = &mut head[a * stride + first..(a + 1) * stride];
+    let second_column = &mut tail[first..stride];
+    for (x, y) in first_column.iter_mut().zip(second_column.iter_mut()) {
+        let (u, v) = (*x, *y);
+        *x = cosine * u + sine * v;
+        *y = -sine * u + cosine * v;
+    }
+}
+
 /// Deletes column `position` of the `count × count` upper triangular `r`
 /// (column-major, leading dimension `stride`): the later columns move one
 /// to the left and plane rotations of rows (j, j + 1), j from `position`

@@ -443,22 +443,7 @@ impl OrthogonalFactor {
                 self.start[column] = first;
             }
         }
-        rotate_columns(&mut self.entries, columns, first, a, b, cosine, sine);
-    }
-}
-
-/// Rotates rows `first..stride` of columns `a` and `b` of the column-major
-/// `matrix` (leading dimension `stride`): `(a, b) ← (c·a + s·b, −s·a +
-/// c·b)`.
-fn rotate_columns(matrix: &mut [f64], stride: usize, first: usize, a: usize, b: usize, cosine: f64, sine: f64) {
-    debug_assert!(a < b);
-    let (head, tail) = matrix.split_at_mut(b * stride);
-    let first_column = &mut head[a * stride + first..(a + 1) * stride];
-    let second_column = &mut tail[first..stride];
-    for (x, y) in first_column.iter_mut().zip(second_column.iter_mut()) {
-        let (u, v) = (*x, *y);
-        *x = cosine * u + sine * v;
-        *y = -sine * u + cosine * v;
+        dense::rotate_columns(&mut self.entries, columns, first, a, b, cosine, sine);
     }
 }
 
@@ -484,7 +469,7 @@ mod tests {
         let mut rotate_both = |a: usize, b: usize, next: &mut dyn FnMut() -> f64| {
             let angle = next() * 3.0;
             let (cosine, sine) = (angle.cos(), angle.sin());
-            rotate_columns(&mut dense_j, columns, 0, a, b, cosine, sine);
+            dense::rotate_columns(&mut dense_j, columns, 0, a, b, cosine, sine);
             stored.rotate(columns, a, b, cosine, sine);
         };
         for q in 0..6 {

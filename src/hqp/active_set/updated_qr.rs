@@ -98,14 +98,7 @@ impl WorkingSet {
         let columns = self.columns;
         let q = &mut self.q;
         dense::delete_triangular_column(&mut self.factor, columns, k, position, |j, cosine, sine| {
-            let (head, tail) = q.split_at_mut((j + 1) * columns);
-            let first = &mut head[j * columns..];
-            let second = &mut tail[..columns];
-            for (x, y) in first.iter_mut().zip(second.iter_mut()) {
-                let (u, v) = (*x, *y);
-                *x = cosine * u + sine * v;
-                *y = -sine * u + cosine * v;
-            }
+            dense::rotate_columns(q, columns, 0, j, j + 1, cosine, sine);
         });
     }
 
