@@ -250,12 +250,13 @@ impl ActiveSet {
         if !self.working.explicit {
             self.update_face_matrix(columns, k);
         }
-        // The residual at z.
+        // The residual at z (over M's nonzero columns: the zero ones add
+        // exact zeros).
         let mut reference: f64 = 0.0;
         for row in 0..m {
             let mut norm = 0.0;
             let mut product = 0.0;
-            for column in 0..columns {
+            for column in 0..self.objective.width {
                 let entry = self.objective.matrix[row + column * m];
                 norm += entry * entry;
                 product += entry * self.z[column];
@@ -442,11 +443,14 @@ impl ActiveSet {
         let n = self.n;
         let m = self.objective.rows;
         let columns = self.working.columns;
+        // M's columns from its width on are zero: their terms are exact
+        // zeros, so the sums stop there with the same bits.
+        let objective_width = self.objective.width.min(columns);
         for offset in 0..width {
             let q = self.working.null_space_column(k, offset);
             for row in 0..m {
                 let mut sum = 0.0;
-                for (column, &entry) in q.iter().enumerate() {
+                for (column, &entry) in q[..objective_width].iter().enumerate() {
                     sum += self.objective.matrix[row + column * m] * entry;
                 }
                 self.face.t_factor[offset + row * width] = sum;

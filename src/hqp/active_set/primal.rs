@@ -33,6 +33,9 @@ pub(super) struct Objective {
     pub(super) matrix: Vec<f64>,
     pub(super) target: Vec<f64>,
     pub(super) rows: usize,
+    /// Columns `width..` of M are zero (a level's objective `[T 0]` has
+    /// its rank's columns only), so products with M stop there.
+    pub(super) width: usize,
 }
 
 impl Objective {
@@ -43,7 +46,18 @@ impl Objective {
             matrix: vec![0.0; max_rows * n],
             target: vec![0.0; max_rows],
             rows: 0,
+            width: 0,
         }
+    }
+
+    /// Sets [`width`](Self::width) for M of `columns` columns: one past its
+    /// last column with a nonzero.
+    fn find_width(&mut self, columns: usize) {
+        let rows = self.rows;
+        self.width = (0..columns)
+            .rev()
+            .find(|&column| self.matrix[column * rows..(column + 1) * rows].iter().any(|&v| v != 0.0))
+            .map_or(0, |last| last + 1);
     }
 }
 
@@ -60,6 +74,7 @@ impl ActiveSet {
         let columns = space.columns;
         let count = self.list.rows.len();
         self.reset(space);
+        self.objective.find_width(columns);
         self.list.base_values[..count].copy_from_slice(&self.list.values[..count]);
         let mut iterations: u32 = 0;
         let hinted = self.list.rows.iter().any(|row| row.hint != RowHint::Free);
@@ -230,21 +245,25 @@ impl ActiveSet {
     fn worst_multiplier(&mut self, columns: usize, k: usize) -> Option<usize> {
         let n = self.n;
         let m = self.objective.rows;
+        let width = self.objective.width;
         // Gradient of the objective: Mᵀ(M z − t) + Σ_soft g (c·x − bound).
+        // M's zero columns add exact zeros to the sums: skipped, the same
+        // bits.
         for row in 0..m {
             let mut product = -self.objective.target[row];
-            for column in 0..columns {
+            for column in 0..width {
                 product += self.objective.matrix[row + column * m] * self.z[column];
             }
             self.face.scratch[row] = product;
         }
         let gradient = &mut self.face.gradient[..columns];
-        for (column, entry) in gradient.iter_mut().enumerate() {
+        for (column, entry) in gradient.iter_mut().enumerate().take(width) {
             *entry = dense::dot(
                 &self.objective.matrix[column * m..(column + 1) * m],
                 &self.face.scratch[..m],
             );
         }
+        gradient[width..].fill(0.0);
         let mut worst = None;
         let mut worst_value = 0.0;
         let mut scale: f64 = 0.0;
