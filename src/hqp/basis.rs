@@ -70,6 +70,9 @@ pub(crate) struct BasisBlock<'a> {
     start: usize,
     pub(crate) columns: usize,
     rotation: Option<(Rotation<'a>, RotatedFrame<'a>)>,
+    /// Z = I, whose rows are read from this `2n − 1` unit vector (1 at
+    /// n − 1) rather than from `data`.
+    identity: Option<&'a [f64]>,
 }
 
 /// Where a block sits in the rotated frame, and the scratch vector of the
@@ -90,6 +93,11 @@ impl<'a> BasisBlock<'a> {
             Some((_, frame)) => frame.freedom,
             None => self.columns,
         };
+        if let Some(unit) = self.identity {
+            // Row i of I is the window of the unit vector with its 1 at i.
+            let begin = self.n - 1 - i + self.start;
+            return &unit[begin..begin + width];
+        }
         let begin = i * self.n + self.start;
         &self.data[begin..begin + width]
     }
@@ -199,9 +207,16 @@ impl<'a> BasisBlock<'a> {
 /// The row-major basis buffer and its current window of columns.
 pub(crate) struct Basis {
     n: usize,
-    /// n × n row-major; columns `offset..n` are Z.
+    /// n × n row-major; columns `offset..n` are Z, unless `identity`.
     data: Vec<f64>,
     offset: usize,
+    /// Z = I and `data` not written: a solve's first level replaces the
+    /// identity without reading it, so it is only written when a rotation
+    /// needs it.
+    identity: bool,
+    /// `2n − 1` zeros with a 1 in the middle: every row of I is a window
+    /// of it.
+    unit: Vec<f64>,
     /// Scratch of one row.
     row: Vec<f64>,
     /// Scratch of a block with a pending rotation.
@@ -211,10 +226,16 @@ pub(crate) struct Basis {
 impl Basis {
     /// The identity of Rⁿ.
     pub(crate) fn new(n: usize) -> Self {
+        let mut unit = vec![0.0; (2 * n).max(1) - 1];
+        if n > 0 {
+            unit[n - 1] = 1.0;
+        }
         let mut basis = Self {
             n,
             data: vec![0.0; n * n],
             offset: 0,
+            identity: true,
+            unit,
             row: vec![0.0; n],
             frame_scratch: RefCell::new(vec![0.0; n]),
         };
@@ -222,14 +243,24 @@ impl Basis {
         basis
     }
 
-    /// Back to the identity, without allocating.
+    /// Back to the identity, without allocating (or writing the n × n
+    /// buffer: see `identity`).
     pub(crate) fn reset(&mut self) {
+        self.offset = 0;
+        self.identity = true;
+    }
+
+    /// Writes the identity into `data`, for an operation on its rows.
+    fn write_identity(&mut self) {
+        if !self.identity {
+            return;
+        }
         let n = self.n;
         self.data.fill(0.0);
         for i in 0..n {
             self.data[i * n + i] = 1.0;
         }
-        self.offset = 0;
+        self.identity = false;
     }
 
     /// Number of columns of Z.
@@ -246,6 +277,7 @@ impl Basis {
             start: self.offset + first,
             columns,
             rotation: None,
+            identity: self.identity.then_some(&self.unit[..]),
         }
     }
 
@@ -266,6 +298,7 @@ impl Basis {
                     scratch: &self.frame_scratch,
                 },
             )),
+            identity: self.identity.then_some(&self.unit[..]),
         }
     }
 
@@ -287,6 +320,7 @@ impl Basis {
         ends: &[usize],
         count: usize,
     ) {
+        self.write_identity();
         let (n, offset) = (self.n, self.offset);
         // Two rows at a time: each row's reflectors are one chain of
         // dependent dots and axpys, and two chains keep the core busier.
@@ -330,13 +364,16 @@ impl Basis {
         let freedom = n - offset;
         let kept = freedom - rank;
         if identity {
-            // Z = I: row i of Z Q₂ is row i of Q₂.
+            // Z = I: row i of Z Q₂ is row i of Q₂, which fills the whole
+            // new window of every row.
             for i in 0..n {
                 self.data[i * n + rank..(i + 1) * n].copy_from_slice(&q2[i * kept..(i + 1) * kept]);
             }
             self.offset += rank;
+            self.identity = false;
             return;
         }
+        self.write_identity();
         let scratch = &mut self.row[..kept];
         for i in 0..n {
             let row = &mut self.data[i * n + offset..(i + 1) * n];
@@ -353,6 +390,7 @@ impl Basis {
 
     /// Z without its leading `rank` columns.
     pub(crate) fn keep_null_space(&mut self, rank: usize) {
+        self.write_identity();
         self.offset += rank;
     }
 }
