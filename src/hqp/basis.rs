@@ -407,3 +407,36 @@ fn reflect_row(target: &mut [f64], tail: &[f64], scale: f64) {
     target[0] -= factor_value;
     dense::axpy(-factor_value, tail, &mut target[1..]);
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A fresh basis reads the identity's rows from its unit vector; one
+    /// whose buffer holds the identity must give the same products, to
+    /// the bit, for every block.
+    #[test]
+    fn the_unit_vector_rows_are_the_written_identity() {
+        let n = 7;
+        let fresh = Basis::new(n);
+        let mut written = Basis::new(n);
+        written.write_identity();
+        assert!(fresh.identity && !written.identity);
+        let v: Vec<f64> = (0..n).map(|i| (i as f64 - 2.5) * 0.37).collect();
+        for first in 0..n {
+            for columns in 0..=n - first {
+                let z: Vec<f64> = (0..columns).map(|j| 1.0 / (j as f64 + 1.5)).collect();
+                let (mut x_fresh, mut x_written) = (v.clone(), v.clone());
+                fresh.block(first, columns).add_combination(&mut x_fresh, &z);
+                written.block(first, columns).add_combination(&mut x_written, &z);
+                assert_eq!(x_fresh, x_written, "Z z, block {first}..{}", first + columns);
+                let (mut t_fresh, mut t_written) = (vec![0.0; columns], vec![0.0; columns]);
+                fresh.block(first, columns).transpose_times(&v, &mut t_fresh);
+                written.block(first, columns).transpose_times(&v, &mut t_written);
+                assert_eq!(t_fresh, t_written, "Zᵀ v, block {first}..{}", first + columns);
+                // Zᵀ v of the identity is v's own entries.
+                assert_eq!(t_fresh, v[first..first + columns].to_vec());
+            }
+        }
+    }
+}
