@@ -11,6 +11,14 @@
 #
 #   bash scripts/count-instructions.sh [standing] [reaching] [cp-step]
 #
+# Counts of two builds compare only when both have one codegen unit: the
+# default build's counts move by about 1 % with codegen alone (a part
+# whose code did not change can move). For a comparison, run it in each
+# tree as
+#
+#   CARGO_PROFILE_BENCH_CODEGEN_UNITS=1 CARGO_TARGET_DIR=target/one-unit \
+#       bash scripts/count-instructions.sh cp-step
+#
 # The call graphs stay in target/callgrind/ for callgrind_annotate.
 set -euo pipefail
 cd "$(dirname "$0")/.."
