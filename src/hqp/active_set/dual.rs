@@ -426,9 +426,7 @@ impl OrthogonalFactor {
     fn add_column(&self, columns: usize, column: usize, factor: f64, target: &mut [f64]) {
         let first = self.start[column];
         let source = &self.entries[column * columns + first..(column + 1) * columns];
-        for (value, entry) in target[first..columns].iter_mut().zip(source) {
-            *value += factor * entry;
-        }
+        dense::axpy(factor, source, &mut target[first..columns]);
     }
 
     /// Rotates columns `a < b`: `(a, b) ← (c·a + s·b, −s·a + c·b)`, over

@@ -68,9 +68,7 @@ impl WorkingSet {
             for (offset, &v) in scratch[position + 1..].iter().enumerate() {
                 if v != 0.0 {
                     let column = position + 1 + offset;
-                    for (entry, value) in sum.iter_mut().zip(&q[column * columns..(column + 1) * columns]) {
-                        *entry += v * value;
-                    }
+                    dense::axpy(v, &q[column * columns..(column + 1) * columns], sum);
                 }
             }
             for offset in 0..columns - position {
@@ -79,9 +77,7 @@ impl WorkingSet {
                     continue;
                 }
                 let column = position + offset;
-                for (value, entry) in q[column * columns..(column + 1) * columns].iter_mut().zip(sum.iter()) {
-                    *value -= tau * v * entry;
-                }
+                dense::axpy(-(tau * v), sum, &mut q[column * columns..(column + 1) * columns]);
             }
         }
         let r = &mut self.factor[position * columns..(position + 1) * columns];
@@ -113,9 +109,7 @@ impl WorkingSet {
                 continue;
             }
             let column = k + offset;
-            for (value, entry) in out[..columns].iter_mut().zip(&self.q[column * columns..(column + 1) * columns]) {
-                *value += factor * entry;
-            }
+            dense::axpy(factor, &self.q[column * columns..(column + 1) * columns], &mut out[..columns]);
         }
     }
 
