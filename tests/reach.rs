@@ -114,7 +114,7 @@ fn targets_that_need_several_steps_are_reached_by_stepping_again() {
     // 1.1 m ahead and 0.6 m across the body (grid points of the README's reach map,
     // reached in two to four steps however the solver's round-off falls:
     // the map's multi-step outcomes at its edge are not, see
-    // docs/experiments.md): after the first step ξ is at the front foot's
+    // docs/experiments/reach-map.md): after the first step ξ is at the front foot's
     // toe and the machine lifts the rear foot (the choice on ξ predicted by
     // (12)), so the robot walks two or more steps toward the ball. 8 s
     // runs: the walk takes longer than one step.

@@ -23,7 +23,7 @@ const BINDING: f64 = 1e-6;
 /// working set's QR to the explicit form (see the `updated_qr` module).
 /// Most QPs end in their crash's first rounds and never form Q, whose cost
 /// is that of a few iterations in the compact form; the value is measured
-/// (docs/experiments.md).
+/// (docs/experiments/hqp-instruction-counts.md).
 const EXPLICIT_AFTER: u32 = 4;
 
 /// `½‖M z − t‖²`, the primal method's objective.
