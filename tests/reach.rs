@@ -111,13 +111,13 @@ fn assert_reached_at_rest(hand: &str, ball: Vector3<f64>, report: &ReachReport) 
 fn targets_that_need_several_steps_are_reached_by_stepping_again() {
     // Balls 1.25 m ahead (straight, and 0.3 m out on the reaching hand's
     // side, with either hand), 1.1 m ahead and 0.6 m out on that side, and
-    // 1.1 m ahead and 0.6 m across the body (grid points of the README's reach map,
-    // reached in two to four steps however the solver's round-off falls:
-    // the map's multi-step outcomes at its edge are not, see
-    // docs/experiments/reach-map.md): after the first step ξ is at the front foot's
-    // toe and the machine lifts the rear foot (the choice on ξ predicted by
-    // (12)), so the robot walks two or more steps toward the ball. 8 s
-    // runs: the walk takes longer than one step.
+    // 1.1 m ahead and 0.6 m across the body (grid points of the README's
+    // reach map, reached in two to four steps however the solver's
+    // round-off falls: the map's multi-step outcomes at its edge are not,
+    // see docs/experiments/reach-map.md): after the first step ξ is at the
+    // front foot's toe and the machine lifts the rear foot (the choice on ξ
+    // predicted by (12)), so the robot walks two or more steps toward the
+    // ball. 8 s runs: the walk takes longer than one step.
     let robot = common::hrp2();
     let cases = [
         ("right", Vector3::new(1.25, -0.3, 0.8)),
