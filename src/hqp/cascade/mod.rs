@@ -203,7 +203,9 @@ impl Cascade {
         self.state.held.reset(levels);
     }
 
-    /// Solves level `index` (all levels above it solved) and holds it.
+    /// Solves level `index` (all levels above it solved) and holds it:
+    /// the least-squares candidate, the QPs if it violates a listed row,
+    /// then the level's rows held and the basis shrunk for the levels below.
     pub(crate) fn solve_level(
         &mut self,
         levels: &[Level],
@@ -212,33 +214,60 @@ impl Cascade {
     ) -> LevelOutcome {
         let start = Instant::now();
         let level = &levels[index];
-        let has_equalities = level.equality_rows() > 0;
+        let (mut method, rank) = self.least_squares_candidate(level, settings);
         let has_inequalities = (0..level.inequality_rows())
             .any(|row| is_active(level.inequality_lower[row], level.inequality_upper[row]));
-
-        let mut method = LevelMethod::Trivial;
-        let mut rank = 0;
-        let state = &mut self.state;
-        if has_equalities && state.subspace.freedom > 0 {
-            rank = state.least_squares.solve(
-                level,
-                &state.subspace,
-                settings,
-                &mut state.candidate,
-            );
-            method = LevelMethod::LeastSquares;
-        } else {
-            state.least_squares.clear();
-            state.candidate.copy_from(&state.subspace.point);
-        }
-
-        self.active_set.forget_binding();
-        self.clarabel.clear_working(index + 1);
         let own = if has_inequalities {
             OwnRows::Hard
         } else {
             OwnRows::Skip
         };
+        let needs_qp = self.candidate_needs_qp(levels, index, own, settings);
+        let mut status = LevelStatus::Optimal;
+        let mut accepted = true;
+        let mut stats = QpStats::default();
+        if needs_qp {
+            method = LevelMethod::QuadraticProgram;
+            (status, accepted) = self.level_qps_into_candidate(levels, index, rank, own, settings, &mut stats);
+        }
+        let (slack_norm, met) = self.hold_level(levels, index, rank, own, accepted, needs_qp, settings);
+        LevelOutcome {
+            report: LevelReport {
+                status,
+                method,
+                iterations: stats.iterations(),
+                solver: stats.solver(),
+                active_set_iterations: stats.active_set_iterations,
+                clarabel_iterations: stats.clarabel_iterations,
+                solve_time: start.elapsed(),
+                slack_norm,
+            },
+            met,
+        }
+    }
+
+    /// The level's candidate: the least-squares point of its equalities in
+    /// the current null space, or x₀ when it has none (or no freedom is
+    /// left). Returns how it was found and the rank of the equalities.
+    fn least_squares_candidate(&mut self, level: &Level, settings: &HqpSettings) -> (LevelMethod, usize) {
+        let state = &mut self.state;
+        if level.equality_rows() > 0 && state.subspace.freedom > 0 {
+            let rank = state.least_squares.solve(level, &state.subspace, settings, &mut state.candidate);
+            (LevelMethod::LeastSquares, rank)
+        } else {
+            state.least_squares.clear();
+            state.candidate.copy_from(&state.subspace.point);
+            (LevelMethod::Trivial, 0)
+        }
+    }
+
+    /// Checks the candidate against the listed rows (the held ones, and the
+    /// level's own with `own` = `Hard`), keeping their values for the QPs
+    /// and the hold: a QP is needed when one is violated and some freedom
+    /// is left.
+    fn candidate_needs_qp(&mut self, levels: &[Level], index: usize, own: OwnRows, settings: &HqpSettings) -> bool {
+        self.active_set.forget_binding();
+        self.clarabel.clear_working(index + 1);
         let problem = self.state.problem(levels, index, settings);
         let violated = problem.flag_violations(
             own,
@@ -246,25 +275,46 @@ impl Cascade {
             self.clarabel.working_mut(),
             &mut self.checked,
         );
+        violated.total > 0 && self.state.subspace.freedom > 0
+    }
 
-        let mut status = LevelStatus::Optimal;
-        let mut accepted = true;
-        let mut stats = QpStats::default();
-        let needs_qp = violated.total > 0 && self.state.subspace.freedom > 0;
-        if needs_qp {
-            // The QPs work in the rotated basis: its leading `rank` columns
-            // carry the level's objective.
-            self.state.subspace.rotation_pending = rank > 0;
-            method = LevelMethod::QuadraticProgram;
-            let solved;
-            (status, solved) = self.solve_level_qps(levels, index, rank, own, settings, &mut stats);
-            if solved {
-                self.state.candidate.copy_from(&self.trial);
-            } else {
-                accepted = false;
-            }
+    /// The level's QPs (see [`solve_level_qps`](Self::solve_level_qps));
+    /// a usable answer replaces the candidate. Returns the status and
+    /// whether the answer was accepted.
+    fn level_qps_into_candidate(
+        &mut self,
+        levels: &[Level],
+        index: usize,
+        rank: usize,
+        own: OwnRows,
+        settings: &HqpSettings,
+        stats: &mut QpStats,
+    ) -> (LevelStatus, bool) {
+        // The QPs work in the rotated basis: its leading `rank` columns
+        // carry the level's objective.
+        self.state.subspace.rotation_pending = rank > 0;
+        let (status, solved) = self.solve_level_qps(levels, index, rank, own, settings, stats);
+        if solved {
+            self.state.candidate.copy_from(&self.trial);
         }
+        (status, solved)
+    }
 
+    /// Takes an accepted candidate as x₀, freezes the held rows that bind
+    /// at the level's QP optimum, shrinks the basis by the level's rows,
+    /// and holds the level's rows at their slack there. Returns (‖w*‖,
+    /// whether the slack is zero within tolerance).
+    #[allow(clippy::too_many_arguments)]
+    fn hold_level(
+        &mut self,
+        levels: &[Level],
+        index: usize,
+        rank: usize,
+        own: OwnRows,
+        accepted: bool,
+        needs_qp: bool,
+        settings: &HqpSettings,
+    ) -> (f64, bool) {
         // Held rows that bind at the level's QP optimum become equalities
         // of the basis (see `freeze_binding_rows`), in the same update as
         // the level's own rows when their normals take a column.
@@ -287,30 +337,18 @@ impl Cascade {
         }
         // Without a QP, x₀ is the candidate the check multiplied the
         // level's own rows at.
+        let level = &levels[index];
         let rows = level.inequality_rows();
         let own_values = (own == OwnRows::Hard && !needs_qp).then_some(&self.checked.own[..rows]);
         let state = &mut self.state;
-        let (slack_norm, met) = state.held.hold(
+        state.held.hold(
             level,
             index,
             &state.subspace.point,
             settings.feasibility_tolerance,
             own_values,
             &mut self.values,
-        );
-        LevelOutcome {
-            report: LevelReport {
-                status,
-                method,
-                iterations: stats.iterations(),
-                solver: stats.solver(),
-                active_set_iterations: stats.active_set_iterations,
-                clarabel_iterations: stats.clarabel_iterations,
-                solve_time: start.elapsed(),
-                slack_norm,
-            },
-            met,
-        }
+        )
     }
 
     /// Turns the held rows that bind at the level's QP optimum into
