@@ -160,7 +160,8 @@ impl ActiveSet {
             let normal = &self.list.normals[i * n..i * n + columns];
             let norm = self.list.normal_norms[i];
             let rate = inward_sign(self.list.state[i]) * dense::dot(normal, direction);
-            if !(rate > INWARD * norm * length) {
+            // Not clearly inward, NaN included: the row stays.
+            if rate.partial_cmp(&(INWARD * norm * length)) != Some(std::cmp::Ordering::Greater) {
                 self.centre.kept[i] = true;
                 kept_any = true;
             }

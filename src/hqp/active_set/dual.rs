@@ -485,8 +485,8 @@ mod tests {
             let start = stored.start[column];
             let dense_column = &dense_j[column * columns..(column + 1) * columns];
             assert!(dense_column[..start].iter().all(|&entry| entry == 0.0), "column {column} above its start");
-            for row in start..columns {
-                assert_eq!(stored.entries[column * columns + row].to_bits(), dense_column[row].to_bits(), "({row}, {column})");
+            for (row, entry) in dense_column.iter().enumerate().skip(start) {
+                assert_eq!(stored.entries[column * columns + row].to_bits(), entry.to_bits(), "({row}, {column})");
             }
             assert_eq!(stored.column_dot(columns, column, &v).to_bits(), dense::dot(dense_column, &v).to_bits(), "dot of column {column}");
             let (mut from_stored, mut from_dense) = (vec![0.0; columns], vec![0.0; columns]);

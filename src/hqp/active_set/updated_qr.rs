@@ -162,11 +162,11 @@ mod tests {
             }
         }
         for (position, &row) in working.hard.iter().enumerate() {
-            for coordinate in 0..columns {
+            for (coordinate, &normal) in normals[row][..columns].iter().enumerate() {
                 let rebuilt: f64 = (0..=position)
                     .map(|j| q(coordinate, j) * working.factor[j + position * columns])
                     .sum();
-                let expected = signs[row] * normals[row][coordinate];
+                let expected = signs[row] * normal;
                 assert!((rebuilt - expected).abs() < 1e-12, "row {row}, coordinate {coordinate}");
             }
         }
