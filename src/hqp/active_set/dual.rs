@@ -2,23 +2,30 @@
 //! eiquadprog): it starts at the unconstrained minimum z = 0 and adds
 //! violated rows one at a time, dropping active rows whose multipliers
 //! reach zero on the way, so it needs no feasible start and proves
-//! infeasibility when there is no feasible point.
+//! infeasibility when there is no feasible point. Unlike eiquadprog, which
+//! keeps the whole orthogonal factor J = [J₁ J₂] and rotates all of it
+//! at each addition, it keeps only J₁ (an orthonormal basis Q of the
+//! active normals, extended by Gram–Schmidt) and takes a direction's part
+//! in their null space as the direction less its projection on Q.
 
 use super::row_state::{Bound, RowHint, RowState};
 use super::{dense, slopes_along, ActiveSet, Limits, Outcome, Space, Status, DEPENDENCE};
 
-/// The factorisation of the active normals N = J₁ R.
+/// The factorisation of the active normals N = Q R: Q (columns × q) with
+/// orthonormal columns, R (q × q) upper triangular. Only the range part of
+/// the method's orthogonal factor J = [Q J₂] is kept: a direction's part
+/// in the null space of the active normals is the direction less its
+/// projection on Q, and the active sets of these QPs are small (a few rows
+/// in 18 to 42 coordinates), so Q costs O(q · columns) an addition where
+/// J costs O(columns²).
 pub(super) struct DualFactors {
-    /// J (columns × columns): orthogonal; its first q columns span the
-    /// active normals.
-    j: OrthogonalFactor,
-    /// R (q × q upper triangular, leading dimension columns).
-    r: Vec<f64>,
-    /// `d = Jᵀ n` of the row being added.
+    factor: RangeFactor,
+    /// `Qᵀ n` of the row being added (the leading part of `Jᵀ n`).
     d: Vec<f64>,
-    /// Primal step direction (z-space).
+    /// Primal step direction (z-space): the row's normal less its
+    /// projection on Q.
     direction: Vec<f64>,
-    /// Change of the active multipliers per unit step, `R⁻¹ d₁`.
+    /// Change of the active multipliers per unit step, `R⁻¹ d`.
     rates: Vec<f64>,
     multipliers: Vec<f64>,
     /// Listed rows in the active set, in the order of the columns of R.
@@ -31,8 +38,7 @@ impl DualFactors {
     /// Buffers for at most n coordinates and `total_rows` listed rows.
     pub(super) fn new(n: usize, total_rows: usize) -> Self {
         Self {
-            j: OrthogonalFactor { entries: vec![0.0; n * n], start: vec![0; n] },
-            r: vec![0.0; n * n],
+            factor: RangeFactor { q: vec![0.0; n * n], r: vec![0.0; n * n] },
             d: vec![0.0; n],
             direction: vec![0.0; n],
             rates: vec![0.0; n],
@@ -74,11 +80,9 @@ impl ActiveSet {
     /// computed up front and their values updated cheaply); once they all
     /// hold, every row is checked.
     pub(crate) fn solve_proximal(&mut self, space: &Space, limits: &Limits) -> Outcome {
-        let columns = space.columns;
         let count = self.list.rows.len();
         self.reset(space);
         self.dual.active.clear();
-        self.dual.j.reset(columns);
         self.dual.hinted.clear();
         for i in 0..count {
             if self.list.rows[i].hint != RowHint::Free {
@@ -223,28 +227,23 @@ impl ActiveSet {
         }
     }
 
-    /// For adding row `p` (normal times `sign`): `d = Jᵀ n`, the primal
-    /// direction `J₂ d₂` and the multiplier rates `R⁻¹ d₁`. Returns ‖d₂‖².
+    /// For adding row `p` (normal n times `sign`): `d = Qᵀ n`, the primal
+    /// direction `n − Q d` (its part in the null space of the active
+    /// normals) and the multiplier rates `R⁻¹ d`. Returns the direction's
+    /// squared norm.
     fn step_directions(&mut self, p: usize, sign: f64, columns: usize) -> f64 {
         let n = self.n;
         let q = self.dual.active.len();
         let normal = &self.list.normals[p * n..p * n + columns];
-        for column in 0..columns {
-            self.dual.d[column] = sign * self.dual.j.column_dot(columns, column, normal);
+        let DualFactors { factor, d, direction, .. } = &mut self.dual;
+        let direction = &mut direction[..columns];
+        for (value, &entry) in direction.iter_mut().zip(normal) {
+            *value = sign * entry;
         }
-        let direction = &mut self.dual.direction[..columns];
-        direction.fill(0.0);
-        let mut tail = 0.0;
-        for column in q..columns {
-            let factor = self.dual.d[column];
-            tail += factor * factor;
-            if factor != 0.0 {
-                self.dual.j.add_column(columns, column, factor, direction);
-            }
-        }
+        factor.project_out(columns, q, direction, &mut d[..q]);
         self.dual.rates[..q].copy_from_slice(&self.dual.d[..q]);
-        dense::solve_upper(&self.dual.r, columns, q, &mut self.dual.rates[..q]);
-        tail
+        dense::solve_upper(&self.dual.factor.r, columns, q, &mut self.dual.rates[..q]);
+        dense::dot(&self.dual.direction[..columns], &self.dual.direction[..columns])
     }
 
     /// The longest step before an active multiplier reaches zero, and the
@@ -339,30 +338,18 @@ impl ActiveSet {
         best
     }
 
-    /// Adds row `p` at `side` with `multiplier`, its `d = Jᵀ n` in
-    /// `dual.d`: rotates d₂ onto its first entry (updating J) and appends
-    /// the column to R.
+    /// Adds row `p` at `side` with `multiplier`, its `d = Qᵀ n` and
+    /// direction from [`step_directions`](Self::step_directions): the
+    /// normalised direction becomes Q's next column and `[d; ‖direction‖]`
+    /// R's.
     fn add_active(&mut self, p: usize, side: Bound, multiplier: f64, columns: usize) -> bool {
         let q = self.dual.active.len();
         if q >= columns {
             return false;
         }
-        for column in (q + 1..columns).rev() {
-            let (a, b) = (self.dual.d[column - 1], self.dual.d[column]);
-            if b == 0.0 {
-                continue;
-            }
-            let h = (a * a + b * b).sqrt();
-            let (cosine, sine) = (a / h, b / h);
-            self.dual.d[column - 1] = h;
-            self.dual.d[column] = 0.0;
-            self.dual.j.rotate(columns, column - 1, column, cosine, sine);
-        }
-        if self.dual.d[q] == 0.0 || !self.dual.d[q].is_finite() {
+        let DualFactors { factor, d, direction, .. } = &mut self.dual;
+        if !factor.append(columns, q, &direction[..columns], &d[..q]) {
             return false;
-        }
-        for row in 0..=q {
-            self.dual.r[row + q * columns] = self.dual.d[row];
         }
         self.dual.active.push(p);
         self.dual.multipliers[q] = multiplier;
@@ -377,71 +364,59 @@ impl ActiveSet {
         let removed = self.dual.active.remove(k);
         self.list.state[removed] = RowState::Free;
         self.dual.multipliers.copy_within(k + 1..q, k);
-        let DualFactors { r, j, .. } = &mut self.dual;
-        dense::delete_triangular_column(r, columns, q, k, |position, cosine, sine| {
-            j.rotate(columns, position, position + 1, cosine, sine);
-        });
+        self.dual.factor.delete(columns, q, k);
     }
 }
 
-/// The dual method's J, column-major with leading dimension `columns`,
-/// stored from each column's first possible nonzero on. J starts as the
-/// identity and its columns mix only by plane rotations, so a column's
-/// nonzeros start at the earliest start of the columns it was rotated
-/// with: after q additions column c ≥ q starts near row c − q, and the
-/// rows above are neither written nor multiplied.
-struct OrthogonalFactor {
-    entries: Vec<f64>,
-    /// First row of each column that may be nonzero.
-    start: Vec<usize>,
+/// N = Q R for the active normals N (columns × q): Q with orthonormal
+/// columns, R upper triangular, both column-major with leading dimension
+/// `columns`; q is the caller's count of active rows.
+struct RangeFactor {
+    q: Vec<f64>,
+    r: Vec<f64>,
 }
 
-/// The multiple of 8 at or before `row`: a `dense::dot` from there puts
-/// every entry in the lane it takes in a dot over the whole column, so a
-/// dot that skips the leading zeros is the same to the bit.
-fn aligned(row: usize) -> usize {
-    row & !7
-}
-
-impl OrthogonalFactor {
-    /// J = I over `columns` coordinates. Each column is written from the
-    /// multiple of 8 before its diagonal on; the rows above are never read
-    /// (a rotation that reaches them zeroes them first).
-    fn reset(&mut self, columns: usize) {
-        for column in 0..columns {
-            self.start[column] = column;
-            let entries = &mut self.entries[column * columns..(column + 1) * columns];
-            entries[aligned(column)..].fill(0.0);
-            entries[column] = 1.0;
-        }
-    }
-
-    /// `J[:, column] · v`, `v` of length `columns`.
-    fn column_dot(&self, columns: usize, column: usize, v: &[f64]) -> f64 {
-        let first = aligned(self.start[column]);
-        dense::dot(&self.entries[column * columns + first..(column + 1) * columns], &v[first..columns])
-    }
-
-    /// `target += factor · J[:, column]`, `target` of length `columns`.
-    fn add_column(&self, columns: usize, column: usize, factor: f64, target: &mut [f64]) {
-        let first = self.start[column];
-        let source = &self.entries[column * columns + first..(column + 1) * columns];
-        dense::axpy(factor, source, &mut target[first..columns]);
-    }
-
-    /// Rotates columns `a < b`: `(a, b) ← (c·a + s·b, −s·a + c·b)`, over
-    /// the rows where either may be nonzero.
-    fn rotate(&mut self, columns: usize, a: usize, b: usize, cosine: f64, sine: f64) {
-        let first = self.start[a].min(self.start[b]);
-        for column in [a, b] {
-            let start = self.start[column];
-            if first < start {
-                // From the aligned row on, which a dot of this column reads.
-                self.entries[column * columns + aligned(first)..column * columns + start].fill(0.0);
-                self.start[column] = first;
+impl RangeFactor {
+    /// `d = Qᵀ v` and `v ← v − Q d` over the first q columns, by modified
+    /// Gram–Schmidt taken twice: one pass leaves v orthogonal to Q only to
+    /// about ε‖n‖/‖v‖, a second to round-off, however close n lies to
+    /// Q's span ("twice is enough").
+    fn project_out(&self, columns: usize, q: usize, v: &mut [f64], d: &mut [f64]) {
+        d.fill(0.0);
+        for _ in 0..2 {
+            for (k, coefficient_sum) in d.iter_mut().enumerate().take(q) {
+                let column = &self.q[k * columns..(k + 1) * columns];
+                let coefficient = dense::dot(column, v);
+                *coefficient_sum += coefficient;
+                dense::axpy(-coefficient, column, v);
             }
         }
-        dense::rotate_columns(&mut self.entries, columns, first, a, b, cosine, sine);
+    }
+
+    /// Appends a normal n = Q d + v (v orthogonal to Q, from
+    /// [`project_out`](Self::project_out)) as column q: Q's column q is
+    /// v / ‖v‖ and R's is `[d; ‖v‖]`. False if ‖v‖ is zero or not finite.
+    fn append(&mut self, columns: usize, q: usize, v: &[f64], d: &[f64]) -> bool {
+        let length = dense::dot(v, v).sqrt();
+        if length == 0.0 || !length.is_finite() {
+            return false;
+        }
+        for (entry, &value) in self.q[q * columns..(q + 1) * columns].iter_mut().zip(v) {
+            *entry = value / length;
+        }
+        self.r[q * columns..q * columns + q].copy_from_slice(d);
+        self.r[q + q * columns] = length;
+        true
+    }
+
+    /// Deletes column k of N (of q): R's later columns move left and plane
+    /// rotations restore its triangle, applied to Q's columns alike; Q's
+    /// first q − 1 columns then span the remaining normals.
+    fn delete(&mut self, columns: usize, q: usize, k: usize) {
+        let RangeFactor { q: range, r } = self;
+        dense::delete_triangular_column(r, columns, q, k, |position, cosine, sine| {
+            dense::rotate_columns(range, columns, 0, position, position + 1, cosine, sine);
+        });
     }
 }
 
@@ -450,54 +425,49 @@ mod tests {
     use super::*;
     use crate::hqp::active_set::test_stream as stream;
 
+    /// N = Q R with QᵀQ = I, to 1e-12, after the dual method's pattern of
+    /// additions and deletions, a nearly dependent normal among them.
     #[test]
-    fn the_stored_part_of_j_is_the_dense_j_to_the_bit() {
-        // The dual method's pattern: additions rotate adjacent columns
-        // from the last one up, drops from a position down; garbage in
-        // the entries never written must not show. 37 columns: the
-        // aligned starts fall inside columns.
-        let columns = 37;
-        let mut next = stream(7);
-        let mut dense_j = vec![0.0; columns * columns];
-        for k in 0..columns {
-            dense_j[k + k * columns] = 1.0;
-        }
-        let mut stored = OrthogonalFactor { entries: vec![f64::NAN; columns * columns], start: vec![0; columns] };
-        stored.reset(columns);
-        let mut rotate_both = |a: usize, b: usize, next: &mut dyn FnMut() -> f64| {
-            let angle = next() * 3.0;
-            let (cosine, sine) = (angle.cos(), angle.sin());
-            dense::rotate_columns(&mut dense_j, columns, 0, a, b, cosine, sine);
-            stored.rotate(columns, a, b, cosine, sine);
+    fn the_range_factor_stays_a_qr_of_the_active_normals() {
+        let columns = 13;
+        let mut next = stream(11);
+        let mut factor = RangeFactor { q: vec![f64::NAN; columns * columns], r: vec![f64::NAN; columns * columns] };
+        let mut normals: Vec<Vec<f64>> = Vec::new();
+        let (mut v, mut d) = (vec![0.0; columns], vec![0.0; columns]);
+        let mut add = |factor: &mut RangeFactor, normals: &mut Vec<Vec<f64>>, normal: Vec<f64>| {
+            let q = normals.len();
+            v.copy_from_slice(&normal);
+            factor.project_out(columns, q, &mut v, &mut d[..q]);
+            assert!(factor.append(columns, q, &v, &d[..q]));
+            normals.push(normal);
         };
-        for q in 0..6 {
-            for column in (q + 1..columns).rev() {
-                rotate_both(column - 1, column, &mut next);
+        for _ in 0..5 {
+            let normal = (0..columns).map(|_| next()).collect();
+            add(&mut factor, &mut normals, normal);
+        }
+        factor.delete(columns, 5, 1);
+        normals.remove(1);
+        // Close to the span of the first two, by 1e-9.
+        let close: Vec<f64> = (0..columns).map(|i| normals[0][i] - 2.0 * normals[1][i] + 1e-9 * next()).collect();
+        add(&mut factor, &mut normals, close);
+        factor.delete(columns, 5, 2);
+        normals.remove(2);
+        for _ in 0..3 {
+            let normal = (0..columns).map(|_| next()).collect();
+            add(&mut factor, &mut normals, normal);
+        }
+        let q = normals.len();
+        let entry = |matrix: &[f64], row: usize, column: usize| matrix[row + column * columns];
+        for (a, normal) in normals.iter().enumerate() {
+            for b in 0..q {
+                let product: f64 = (0..columns).map(|i| entry(&factor.q, i, a) * entry(&factor.q, i, b)).sum();
+                let expected = if a == b { 1.0 } else { 0.0 };
+                assert!((product - expected).abs() < 1e-12, "QᵀQ at ({a}, {b}): {product}");
             }
-            if q == 3 {
-                for position in 1..q {
-                    rotate_both(position, position + 1, &mut next);
-                }
+            for (i, &value) in normal.iter().enumerate() {
+                let rebuilt: f64 = (0..=a).map(|k| entry(&factor.q, i, k) * entry(&factor.r, k, a)).sum();
+                assert!((rebuilt - value).abs() < 1e-12, "N at ({i}, {a}): {rebuilt} against {value}");
             }
         }
-        let v: Vec<f64> = (0..columns).map(|_| next()).collect();
-        for column in 0..columns {
-            let start = stored.start[column];
-            let dense_column = &dense_j[column * columns..(column + 1) * columns];
-            assert!(dense_column[..start].iter().all(|&entry| entry == 0.0), "column {column} above its start");
-            for (row, entry) in dense_column.iter().enumerate().skip(start) {
-                assert_eq!(stored.entries[column * columns + row].to_bits(), entry.to_bits(), "({row}, {column})");
-            }
-            assert_eq!(stored.column_dot(columns, column, &v).to_bits(), dense::dot(dense_column, &v).to_bits(), "dot of column {column}");
-            let (mut from_stored, mut from_dense) = (vec![0.0; columns], vec![0.0; columns]);
-            stored.add_column(columns, column, 0.5, &mut from_stored);
-            for (value, entry) in from_dense.iter_mut().zip(dense_column) {
-                *value += 0.5 * entry;
-            }
-            assert_eq!(from_stored, from_dense, "axpy of column {column}");
-        }
-        // After six additions a column starts at most six rows above its
-        // diagonal: the rows above are what the structure saves.
-        assert!((6..columns).all(|column| stored.start[column] + 6 >= column));
     }
 }
