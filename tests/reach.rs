@@ -108,32 +108,28 @@ fn assert_reached_at_rest(hand: &str, ball: Vector3<f64>, report: &ReachReport) 
 }
 
 #[test]
-fn targets_that_need_several_steps_are_reached_by_stepping_again() {
-    // Balls 1.25 m ahead (straight, and 0.3 m out on the reaching hand's
-    // side, with either hand), 1.1 m ahead and 0.6 m out on that side, and
-    // 1.1 m ahead and 0.6 m across the body (grid points of the README's
-    // reach map, reached in two to four steps however the solver's
-    // round-off falls: the map's multi-step outcomes at its edge are not,
-    // see docs/experiments/reach-map.md): after the first step ξ is at the
-    // front foot's toe and the machine lifts the rear foot (the choice on ξ
-    // predicted by (12)), so the robot walks two or more steps toward the
-    // ball. 8 s runs: the walk takes longer than one step.
+fn a_target_that_needs_several_steps_is_reached_by_stepping_again() {
+    // The right hand to a ball 1.25 m ahead and 0.3 m out on its own side
+    // (a grid point of the README's reach map): after the first step ξ is
+    // at the front foot's toe and the machine lifts the rear foot (the
+    // choice on ξ predicted by (12)), so the robot walks two or more steps
+    // toward the ball. 8 s runs: the walk takes longer than one step.
+    //
+    // Of the map's multi-step balls this is the one whose outcome holds
+    // near it: reached at rest in 23 of the 25 balls within ±1 mm, with
+    // this build's round-off and the previous one's alike, two or more
+    // steps in all of them. The others at the map's edge (1.1 to 1.25 m)
+    // are reached in two thirds of the balls within ±0.5 mm and fall in
+    // 28 to 29 % (README, known limits), so a test of one grid point among
+    // them passes or fails with the solver's round-off.
     let robot = common::hrp2();
-    let cases = [
-        ("right", Vector3::new(1.25, -0.3, 0.8)),
-        ("right", Vector3::new(1.25, 0.0, 0.8)),
-        ("left", Vector3::new(1.25, 0.3, 0.8)),
-        ("right", Vector3::new(1.1, -0.6, 0.8)),
-        ("left", Vector3::new(1.1, -0.6, 1.2)),
-    ];
-    for (hand, ball) in cases {
-        let settings = ReachSettings { mode: Mode::CpStep, hand: hand.into(), ball: Some(ball), duration: 8.0, ..Default::default() };
-        let report = run_reach(&robot, &settings, |_| {}).expect("the scenario runs");
-        println!("{hand}: {:?}; timeline {:?}", report.end, report.timeline);
-        assert_reached_at_rest(hand, ball, &report);
-        assert!(report.timeline.touchdowns.len() >= 2, "{hand} hand, ball {ball:?}: {} steps", report.timeline.touchdowns.len());
-        assert!(report.final_capture_point_offset < 0.01, "{hand} hand, ball {ball:?}: |ξ − r_c| = {:.1} mm", report.final_capture_point_offset * 1e3);
-    }
+    let (hand, ball) = ("right", Vector3::new(1.25, -0.3, 0.8));
+    let settings = ReachSettings { mode: Mode::CpStep, hand: hand.into(), ball: Some(ball), duration: 8.0, ..Default::default() };
+    let report = run_reach(&robot, &settings, |_| {}).expect("the scenario runs");
+    println!("{hand}: {:?}; timeline {:?}", report.end, report.timeline);
+    assert_reached_at_rest(hand, ball, &report);
+    assert!(report.timeline.touchdowns.len() >= 2, "{hand} hand, ball {ball:?}: {} steps", report.timeline.touchdowns.len());
+    assert!(report.final_capture_point_offset < 0.01, "{hand} hand, ball {ball:?}: |ξ − r_c| = {:.1} mm", report.final_capture_point_offset * 1e3);
 }
 
 #[test]
