@@ -228,7 +228,14 @@ impl Cascade {
         let mut stats = QpStats::default();
         if needs_qp {
             method = LevelMethod::QuadraticProgram;
-            (status, accepted) = self.level_qps_into_candidate(levels, index, rank, own, settings, &mut stats);
+            // The QPs work in the rotated basis: its leading `rank` columns
+            // carry the level's objective. A usable answer replaces the
+            // candidate.
+            self.state.subspace.rotation_pending = rank > 0;
+            (status, accepted) = self.solve_level_qps(levels, index, rank, own, settings, &mut stats);
+            if accepted {
+                self.state.candidate.copy_from(&self.trial);
+            }
         }
         let (slack_norm, met) = self.hold_level(levels, index, rank, own, accepted, needs_qp, settings);
         LevelOutcome {
@@ -276,28 +283,6 @@ impl Cascade {
             &mut self.checked,
         );
         violated.total > 0 && self.state.subspace.freedom > 0
-    }
-
-    /// The level's QPs (see [`solve_level_qps`](Self::solve_level_qps));
-    /// a usable answer replaces the candidate. Returns the status and
-    /// whether the answer was accepted.
-    fn level_qps_into_candidate(
-        &mut self,
-        levels: &[Level],
-        index: usize,
-        rank: usize,
-        own: OwnRows,
-        settings: &HqpSettings,
-        stats: &mut QpStats,
-    ) -> (LevelStatus, bool) {
-        // The QPs work in the rotated basis: its leading `rank` columns
-        // carry the level's objective.
-        self.state.subspace.rotation_pending = rank > 0;
-        let (status, solved) = self.solve_level_qps(levels, index, rank, own, settings, stats);
-        if solved {
-            self.state.candidate.copy_from(&self.trial);
-        }
-        (status, solved)
     }
 
     /// Takes an accepted candidate as x₀, freezes the held rows that bind
