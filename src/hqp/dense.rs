@@ -416,19 +416,13 @@ pub(crate) fn rotate_columns(matrix: &mut [f64], stride: usize, first: usize, a:
     }
 }
 
-/// Deletes column `position` of the `count × count` upper triangular `r`
-/// (column-major, leading dimension `stride`): the later columns move one
-/// to the left and plane rotations of rows (j, j + 1), j from `position`
-/// on, make the result triangular again. `rotate(j, c, s)` applies each
-/// rotation, `(j, j + 1) ← (c·j + s·(j + 1), −s·j + c·(j + 1))`, to the
-/// orthogonal factor's columns j and j + 1.
-pub(crate) fn delete_triangular_column(
-    r: &mut [f64],
-    stride: usize,
-    count: usize,
-    position: usize,
-    mut rotate: impl FnMut(usize, f64, f64),
-) {
+/// Deletes column `position` of N = Q R, `count` columns: R's later
+/// columns move one to the left and plane rotations of rows (j, j + 1), j
+/// from `position` on, make R triangular again; each rotation is applied
+/// to Q's columns j and j + 1 alike, `(j, j + 1) ← (c·j + s·(j + 1),
+/// −s·j + c·(j + 1))`, over all their rows. `r` (upper triangular) and `q`
+/// are column-major with leading dimension `stride`.
+pub(crate) fn delete_qr_column(q: &mut [f64], r: &mut [f64], stride: usize, count: usize, position: usize) {
     for column in position..count - 1 {
         for row in 0..=column + 1 {
             r[row + column * stride] = r[row + (column + 1) * stride];
@@ -448,7 +442,7 @@ pub(crate) fn delete_triangular_column(
             r[j + later * stride] = cosine * upper + sine * lower;
             r[j + 1 + later * stride] = -sine * upper + cosine * lower;
         }
-        rotate(j, cosine, sine);
+        rotate_columns(q, stride, 0, j, j + 1, cosine, sine);
     }
 }
 

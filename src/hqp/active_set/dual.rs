@@ -413,10 +413,7 @@ impl RangeFactor {
     /// rotations restore its triangle, applied to Q's columns alike; Q's
     /// first q − 1 columns then span the remaining normals.
     fn delete(&mut self, columns: usize, q: usize, k: usize) {
-        let RangeFactor { q: range, r } = self;
-        dense::delete_triangular_column(r, columns, q, k, |position, cosine, sine| {
-            dense::rotate_columns(range, columns, 0, position, position + 1, cosine, sine);
-        });
+        dense::delete_qr_column(&mut self.q, &mut self.r, columns, q, k);
     }
 }
 

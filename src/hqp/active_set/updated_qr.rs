@@ -92,10 +92,7 @@ impl WorkingSet {
     #[inline(never)]
     pub(super) fn remove_explicit(&mut self, position: usize, k: usize) {
         let columns = self.columns;
-        let q = &mut self.q;
-        dense::delete_triangular_column(&mut self.factor, columns, k, position, |j, cosine, sine| {
-            dense::rotate_columns(q, columns, 0, j, j + 1, cosine, sine);
-        });
+        dense::delete_qr_column(&mut self.q, &mut self.factor, columns, k, position);
     }
 
     /// `out = Q [0; q]`: the combination of Q's columns from `k` on with
