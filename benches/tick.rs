@@ -8,6 +8,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use stepstack::controller::{Controller, ControllerSettings};
+use stepstack::hqp::LevelMethod;
 use stepstack::robot::{Robot, RobotData};
 use stepstack::plant::Simulation;
 use stepstack::app::scenario::{run_reach, Mode, ReachSettings};
@@ -62,7 +63,15 @@ struct Split {
     solve: Vec<Duration>,
     torque: Vec<Duration>,
     total: Vec<Duration>,
-    levels: Vec<Vec<Duration>>,
+    levels: Vec<Vec<LevelSample>>,
+}
+
+/// One level of one tick: its time, and its active-set iterations when it
+/// solved a QP.
+#[derive(Clone, Copy)]
+struct LevelSample {
+    time: Duration,
+    qp_iterations: Option<u32>,
 }
 
 impl Split {
@@ -79,7 +88,8 @@ impl Split {
         let hqp = controller.hqp();
         self.levels.resize(hqp.reports().len(), Vec::new());
         for (k, report) in hqp.reports().iter().enumerate() {
-            self.levels[k].push(report.solve_time);
+            let qp_iterations = (report.method == LevelMethod::QuadraticProgram).then_some(report.active_set_iterations);
+            self.levels[k].push(LevelSample { time: report.solve_time, qp_iterations });
         }
     }
     fn print(self, name: &str, level_names: &[String]) {
@@ -87,9 +97,20 @@ impl Split {
         println!("  model update     {}", micros(median(self.model)));
         println!("  task rows        {}", micros(median(self.rows)));
         println!("  HQP solve        {}", micros(median(self.solve)));
+        let any_qp = self.levels.iter().flatten().any(|sample| sample.qp_iterations.is_some());
+        if any_qp {
+            println!("    {:<30}{:>11}   {:<14}{:>11}{:>11} {:>7}", "level", "median", "ticks with QP", "with QP", "without", "it./QP");
+        }
         for (k, samples) in self.levels.into_iter().enumerate() {
-            if !samples.is_empty() {
-                println!("    level {k} {:<22} {}", level_names.get(k).map(String::as_str).unwrap_or(""), micros(median(samples)));
+            if samples.is_empty() {
+                continue;
+            }
+            let name = level_names.get(k).map(String::as_str).unwrap_or("");
+            let all = micros(median(samples.iter().map(|sample| sample.time).collect()));
+            if any_qp {
+                println!("    level {k} {name:<22} {all}   {}", qp_split(&samples));
+            } else {
+                println!("    level {k} {name:<22} {all}");
             }
         }
         println!("  τ recovery       {}", micros(median(self.torque)));
@@ -103,6 +124,30 @@ impl Split {
             micros(sorted[sorted.len() - 1])
         );
     }
+}
+
+/// How many of a level's ticks solved a QP, the median time of those and
+/// of the others, and the mean active-set iterations per QP: where a
+/// level's time goes when its least-squares candidate breaks a held row.
+fn qp_split(samples: &[LevelSample]) -> String {
+    let (with_qp, without): (Vec<LevelSample>, Vec<LevelSample>) =
+        samples.iter().partition(|sample| sample.qp_iterations.is_some());
+    let median_of = |part: &[LevelSample]| {
+        if part.is_empty() {
+            format!("{:>11}", "—")
+        } else {
+            micros(median(part.iter().map(|sample| sample.time).collect()))
+        }
+    };
+    let iterations: u64 = with_qp.iter().filter_map(|sample| sample.qp_iterations).map(u64::from).sum();
+    let per_qp = if with_qp.is_empty() { 0.0 } else { iterations as f64 / with_qp.len() as f64 };
+    format!(
+        "{:>5} of {:<5} {} {} {per_qp:5.1}",
+        with_qp.len(),
+        samples.len(),
+        median_of(&with_qp),
+        median_of(&without)
+    )
 }
 
 fn stack(robot: &Arc<Robot>, file: &str, seconds: f64) {
