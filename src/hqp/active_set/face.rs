@@ -3,6 +3,7 @@
 //! minimum-norm least-squares step to the face optimum.
 
 use super::row_state::{Bound, RowState};
+use super::triangle_face::{self, TriangleFaceInput};
 use super::{dense, ActiveSet, DEPENDENCE};
 
 /// Rank tolerance of a face least-squares problem, relative to the largest
@@ -247,9 +248,6 @@ impl ActiveSet {
         let m = self.objective.rows;
         let soft_rows = self.working.soft.len();
         let stacked_rows = m + soft_rows;
-        if !self.working.explicit {
-            self.update_face_matrix(columns, k);
-        }
         // The residual at z (over M's nonzero columns: the zero ones add
         // exact zeros).
         let mut reference: f64 = 0.0;
@@ -274,12 +272,48 @@ impl ActiveSet {
             self.face.residual[m + offset] = bound - self.list.values[i];
             reference = reference.max(self.list.normal_norms[i] * self.list.normal_norms[i]);
         }
+        if soft_rows == 0 && self.triangle_face_step(columns, k) {
+            return true;
+        }
+        if !self.working.explicit {
+            self.update_face_matrix(columns, k);
+        }
         // p = Q₂ q, q = minimum-norm solution of (A Q₂) q ≈ residual.
         let threshold = FACE_RANK * reference.sqrt();
         self.face_least_squares(stacked_rows, k, columns, threshold);
         self.face.step[..columns]
             .iter()
             .all(|value| value.is_finite())
+    }
+
+    /// The face step through the objective's own triangle (see the
+    /// `triangle_face` module), when M is one and that costs less: false
+    /// if not, or if that step cannot be taken. Once taken, the face
+    /// matrix is out of date.
+    fn triangle_face_step(&mut self, columns: usize, k: usize) -> bool {
+        let Some(shape) = self.objective.triangle else {
+            return false;
+        };
+        let size = self.objective.rows;
+        if !triangle_face::pays(size, columns, k) {
+            return false;
+        }
+        let input = TriangleFaceInput {
+            triangle: &self.objective.matrix[..size * size],
+            stride: size,
+            shape,
+            size,
+            residual: &self.face.residual[..size],
+            normals: &self.list.normals,
+            norms: &self.list.normal_norms,
+            n: self.n,
+            working: &self.working.hard[..k],
+            columns,
+            rank_tolerance: FACE_RANK,
+        };
+        let solved = self.triangle_face.solve(&input, &mut self.face.step);
+        self.face.invalidate();
+        solved
     }
 
     /// `[M; soft normals] H₀ ⋯ H_{k−1}` into `stacked`: only the new

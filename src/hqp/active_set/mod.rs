@@ -40,6 +40,7 @@ mod face;
 mod primal;
 mod row_state;
 mod rows;
+mod triangle_face;
 mod updated_qr;
 
 pub(crate) use self::row_state::{Bound, Role, RowHint};
@@ -51,6 +52,7 @@ use self::face::{FaceWork, WorkingSet};
 use self::primal::Objective;
 use self::row_state::RowState;
 use self::rows::RowList;
+use self::triangle_face::TriangleFace;
 use super::basis::BasisBlock;
 use super::sparse::SparseRows;
 use super::dense;
@@ -135,6 +137,8 @@ pub(crate) struct ActiveSet {
     values_at_x: bool,
     /// Scratch of the primal method's face solves and multipliers.
     face: FaceWork,
+    /// Scratch of the face solves through a triangular objective.
+    triangle_face: TriangleFace,
     /// Scratch of the step that centres the primal method's answer.
     centre: CentreWork,
 }
@@ -163,6 +167,7 @@ impl ActiveSet {
             objective: Objective::new(n, max_objective_rows),
             working: WorkingSet::new(n, total_rows, wide),
             face: FaceWork::new(n, stacked_rows, wide),
+            triangle_face: TriangleFace::new(n),
             values_at_x: false,
             centre: CentreWork::new(n, max_objective_rows, total_rows),
         }

@@ -7,6 +7,7 @@
 
 use super::row_state::{Bound, Role, RowHint, RowState};
 use super::{dense, slopes_along, ActiveSet, Limits, Outcome, Space};
+use super::triangle_face::Triangle;
 
 /// A row's change along a direction is ignored below this fraction of
 /// ‖c‖·‖d‖ (it cannot block a step).
@@ -36,6 +37,9 @@ pub(super) struct Objective {
     /// Columns `width..` of M are zero (a level's objective `[T 0]` has
     /// its rank's columns only), so products with M stop there.
     pub(super) width: usize,
+    /// M's first `width` columns are a square triangle with a nonzero
+    /// diagonal (a level's factor T, or the minimum-norm level's I).
+    pub(super) triangle: Option<Triangle>,
 }
 
 impl Objective {
@@ -47,6 +51,7 @@ impl Objective {
             target: vec![0.0; max_rows],
             rows: 0,
             width: 0,
+            triangle: None,
         }
     }
 
@@ -58,6 +63,26 @@ impl Objective {
             .rev()
             .find(|&column| self.matrix[column * rows..(column + 1) * rows].iter().any(|&v| v != 0.0))
             .map_or(0, |last| last + 1);
+        self.triangle = self.find_triangle();
+    }
+
+    /// Which triangle holds M's nonzeros, when M is `rows × rows` up to
+    /// its zero columns and its diagonal has no zero.
+    fn find_triangle(&self) -> Option<Triangle> {
+        let size = self.rows;
+        if size == 0 || self.width != size {
+            return None;
+        }
+        let entry = |row: usize, column: usize| self.matrix[row + column * size];
+        if (0..size).any(|i| entry(i, i) == 0.0) {
+            return None;
+        }
+        let upper_zero = (0..size).all(|column| (0..column).all(|row| entry(row, column) == 0.0));
+        if upper_zero {
+            return Some(Triangle::Lower);
+        }
+        let lower_zero = (0..size).all(|column| (column + 1..size).all(|row| entry(row, column) == 0.0));
+        lower_zero.then_some(Triangle::Upper)
     }
 }
 
