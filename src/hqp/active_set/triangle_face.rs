@@ -14,9 +14,8 @@
 //! chooses p₂, the least-norm solution of `G₂ p₂ = −G₁ p₁`. This costs a
 //! QR of the k × (columns − t) block G₂ and one of its transposed leading
 //! rows, k′ = k − rank G₂ triangular solves and a QR of the t × k′ matrix
-//! Aᵀ, where the general face step
-//! builds the t × columns face matrix through k reflectors and factors
-//! it.
+//! Aᵀ, where the general face step builds the t × columns face matrix
+//! through k reflectors and factors it ([`pays`] weighs the two).
 
 use super::dense;
 
