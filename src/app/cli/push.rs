@@ -182,7 +182,7 @@ pub struct SoakArgs {
     /// Run this many seeds, from --seed on (a batch on the worker threads).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     seeds: u64,
-    /// Output folder for soak_<mode>.csv.
+    /// Output folder for `soak_<mode>.csv`.
     #[arg(long, short, default_value = "out/soak")]
     out: PathBuf,
     #[command(flatten)]
