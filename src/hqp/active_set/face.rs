@@ -300,7 +300,6 @@ impl ActiveSet {
         }
         let input = TriangleFaceInput {
             triangle: &self.objective.matrix[..size * size],
-            stride: size,
             shape,
             size,
             residual: &self.face.residual[..size],

@@ -28,10 +28,9 @@ pub(super) enum Triangle {
 
 /// One face: the objective's triangle and residual, the working normals.
 pub(super) struct TriangleFaceInput<'a> {
-    /// T, `size × size`, column-major with leading dimension `stride`,
-    /// zero off its `shape` triangle, with a nonzero diagonal.
+    /// T, `size × size`, column-major (leading dimension `size`), zero
+    /// off its `shape` triangle, with a nonzero diagonal.
     pub(super) triangle: &'a [f64],
-    pub(super) stride: usize,
     pub(super) shape: Triangle,
     pub(super) size: usize,
     /// r = t − M z, length `size`.
@@ -256,7 +255,8 @@ impl TriangleFace {
 
 /// `v ← T⁻ᵀ v`, by columns of T.
 fn solve_transposed(input: &TriangleFaceInput, v: &mut [f64]) {
-    let (t, stride, triangle) = (input.size, input.stride, input.triangle);
+    // T is packed: its leading dimension is its size.
+    let (t, stride, triangle) = (input.size, input.size, input.triangle);
     match input.shape {
         // Tᵀ is upper: from the last entry up, each against the column
         // of T below its diagonal.
@@ -266,18 +266,14 @@ fn solve_transposed(input: &TriangleFaceInput, v: &mut [f64]) {
                 v[row] = (v[row] - dense::dot(column, &v[row + 1..t])) / triangle[row * stride + row];
             }
         }
-        Triangle::Upper => {
-            for row in 0..t {
-                let column = &triangle[row * stride..row * stride + row];
-                v[row] = (v[row] - dense::dot(column, &v[..row])) / triangle[row * stride + row];
-            }
-        }
+        Triangle::Upper => dense::solve_upper_transposed(triangle, stride, t, v),
     }
 }
 
 /// `v ← T⁻¹ v`, by columns of T.
 fn solve_triangle(input: &TriangleFaceInput, v: &mut [f64]) {
-    let (t, stride, triangle) = (input.size, input.stride, input.triangle);
+    // T is packed: its leading dimension is its size.
+    let (t, stride, triangle) = (input.size, input.size, input.triangle);
     match input.shape {
         Triangle::Lower => {
             for column in 0..t {
@@ -375,7 +371,6 @@ mod tests {
                 let residual: Vec<f64> = (0..size).map(|_| next()).collect();
                 let input = TriangleFaceInput {
                     triangle: &triangle,
-                    stride: size,
                     shape,
                     size,
                     residual: &residual,
