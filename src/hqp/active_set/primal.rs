@@ -108,7 +108,10 @@ impl ActiveSet {
             self.cold_start(space);
         }
         // After a crash the working set is factored and z is on its face
-        // optimum: go straight to the multipliers.
+        // optimum: go straight to the multipliers. A crash that lands on a
+        // vertex has many negative multipliers there, but releasing them
+        // all at once lets the walk add most of them back one per
+        // iteration: the worst one leaves, as at any face optimum.
         let mut on_optimum = crashed;
         let mut k = self.working.hard.len();
         loop {
@@ -116,14 +119,6 @@ impl ActiveSet {
                 on_optimum = false;
                 match self.worst_multiplier(columns, k) {
                     None => break,
-                    // The crash's face holds rows of the previous tick that
-                    // no longer bind: all of them leave at once (the step
-                    // from this feasible point toward the larger face's
-                    // optimum is still a feasible descent step).
-                    Some(position) if position < k => {
-                        self.release_negative(k);
-                        continue;
-                    }
                     Some(position) => {
                         self.release(position, k);
                         continue;
@@ -374,21 +369,6 @@ impl ActiveSet {
         let terms = matrix_norm * (dense::dot(target, target).sqrt() + matrix_norm * dense::dot(z, z).sqrt());
         let scale = (self.face.multiplier_tolerance / MULTIPLIER).max(terms);
         BINDING * scale
-    }
-
-    /// Releases every hard working row whose multiplier, as the last
-    /// [`worst_multiplier`](Self::worst_multiplier) computed them for the
-    /// `k` factored rows, is negative beyond its tolerance.
-    fn release_negative(&mut self, k: usize) {
-        self.list.restore_ignored();
-        let tolerance = self.face.multiplier_tolerance;
-        for position in (0..k).rev() {
-            let i = self.working.hard[position];
-            if self.face.lambda[position] * self.list.normal_norms[i] < -tolerance {
-                self.working.remove_hard(position);
-                self.list.state[i] = RowState::Free;
-            }
-        }
     }
 
     /// Releases working position `position` (see
