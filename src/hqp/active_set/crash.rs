@@ -6,8 +6,10 @@ use super::row_state::{Bound, Role, RowHint, RowState};
 use super::{dense, ActiveSet, Space, DEPENDENCE};
 
 /// Rounds of the primal warm start (face optimum, add violated rows); each
-/// costs about one primal iteration, a failed warm start a walk from x₀.
-const CRASH_ROUNDS: usize = 10;
+/// costs about one primal iteration, a failed warm start a walk from x₀
+/// of 30 to 90 iterations in the QPs that run out of rounds. The value is
+/// measured (docs/experiments/hqp-instruction-counts.md).
+const CRASH_ROUNDS: usize = 20;
 
 impl ActiveSet {
     /// Warm start of the primal method: the optimum of the face of the
