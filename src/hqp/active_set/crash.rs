@@ -7,7 +7,7 @@ use super::{dense, ActiveSet, Space, DEPENDENCE};
 
 /// Rounds of the primal warm start (face optimum, add violated rows); each
 /// costs about one primal iteration, a failed warm start a walk from x₀
-/// of 30 to 90 iterations in the QPs that run out of rounds. The value is
+/// (28 to 89 iterations in the cp-step run's long QPs). The value is
 /// measured (docs/experiments/hqp-instruction-counts.md).
 const CRASH_ROUNDS: usize = 20;
 

@@ -117,13 +117,11 @@ impl ActiveSet {
         loop {
             if on_optimum {
                 on_optimum = false;
-                match self.worst_multiplier(columns, k) {
-                    None => break,
-                    Some(position) => {
-                        self.release(position, k);
-                        continue;
-                    }
-                }
+                let Some(position) = self.worst_multiplier(columns, k) else {
+                    break;
+                };
+                self.release(position, k);
+                continue;
             }
             iterations += 1;
             if iterations > limits.max_iterations {
