@@ -98,6 +98,9 @@ impl Split {
         println!("  task rows        {}", micros(median(self.rows)));
         println!("  HQP solve        {}", micros(median(self.solve)));
         let any_qp = self.levels.iter().flatten().any(|sample| sample.qp_iterations.is_some());
+        let iterations_per_tick: Vec<u32> = (0..self.total.len())
+            .map(|tick| self.levels.iter().map(|level| level[tick].qp_iterations.unwrap_or(0)).sum())
+            .collect();
         if any_qp {
             println!("    {:<30}{:>11}   {:<14}{:>11}{:>11} {:>7}", "level", "median", "ticks with QP", "with QP", "without", "it./QP");
         }
@@ -123,7 +126,28 @@ impl Split {
             micros(sorted[sorted.len() * 99 / 100]),
             micros(sorted[sorted.len() - 1])
         );
+        if any_qp {
+            println!("  {}", iteration_tail(&iterations_per_tick));
+        }
     }
+}
+
+/// The active-set iterations of a tick, summed over its levels: their
+/// median, p90, p99 and maximum over the run, and how many ticks took more
+/// than 60. Unlike the times, these do not move with the machine's load:
+/// the slowest ticks are the longest walks, so this tracks the tail.
+fn iteration_tail(per_tick: &[u32]) -> String {
+    let mut sorted = per_tick.to_vec();
+    sorted.sort_unstable();
+    let at = |fraction: f64| sorted[((sorted.len() as f64 * fraction) as usize).min(sorted.len() - 1)];
+    let long = sorted.iter().filter(|&&n| n > 60).count();
+    format!(
+        "active-set iterations a tick: median {} / p90 {} / p99 {} / max {}; {long} ticks above 60",
+        at(0.5),
+        at(0.9),
+        at(0.99),
+        sorted[sorted.len() - 1]
+    )
 }
 
 /// How many of a level's ticks solved a QP, the median time of those and
