@@ -290,6 +290,7 @@ fn solve_triangle(input: &TriangleFaceInput, v: &mut [f64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::hqp::active_set::test_stream as stream;
     use nalgebra::{DMatrix, DVector};
 
     /// The least-norm minimiser of ‖M p − r‖ over G p = 0 (G of full row
@@ -311,14 +312,6 @@ mod tests {
         let reduced = m * &null_space;
         let q = reduced.svd(true, true).solve(r, 1e-10).expect("an SVD with both factors");
         null_space * q
-    }
-
-    fn stream(seed: u64) -> impl FnMut() -> f64 {
-        let mut state = seed;
-        move || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        }
     }
 
     /// Random faces of every shape the cascade meets: G₂ tall, wide and
