@@ -84,7 +84,7 @@ fn targets_across_the_front_half_space_are_reached_with_a_step_chosen_from_the_c
         ("left", Vector3::new(1.1, 0.3, 1.2)),
         ("left", Vector3::new(1.05, -0.3, 1.0)),
         ("left", Vector3::new(0.95, 0.6, 1.0)),
-        ("left", Vector3::new(0.95, 0.0, 0.8)),
+        ("left", Vector3::new(1.05, 0.0, 0.8)),
     ];
     for (hand, ball) in cases {
         let report = reach(Mode::CpStep, hand, Some(ball));

@@ -1,22 +1,33 @@
 //! The hard level's rows and the recovery of τ.
 //!
-//! Decision variable x = (v̇, f): nv accelerations, then for each sole its 4
-//! corner forces (3-D, world frame, applied by the ground on the robot), so
-//! that M v̇ + b = Sᵀτ + Σ_k J_kᵀ f_k.
+//! Decision variable x = (v̇, u): nv accelerations, then for each sole six
+//! columns u_s of the wrench w_s = (f_s, τ_s) the ground applies at the
+//! centre of its rectangle, in the sole's frame, each column scaled (see
+//! [`wrench_scales`]), so that M v̇ + b = Sᵀτ + Σ_s J_sᵀ T_s u_s with J_s
+//! the 6 × nv Jacobian of the centre point and the sole's rotation and
+//! T_s the map from the columns to the world wrench.
+//!
+//! A sole's wrench is held in the contact wrench cone of its rectangle
+//! (Caron, Pham and Nakamura, ICRA 2015): exactly the wrenches that four
+//! corner forces, each unilateral and in its friction pyramid, can make.
+//! That is 6 columns and 16 rows a sole, where the corner forces take 12
+//! columns and 20 rows, and no unloaded corner: a corner without force is
+//! a degenerate vertex of its five rows, which the active-set method
+//! crosses one facet at a time (docs/experiments/hqp-instruction-counts.md).
 
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use crate::hqp::Level;
 use crate::robot::{Robot, RobotData};
 
-/// Corners per sole, and force components per corner.
+/// Corners per sole.
 pub const CORNERS: usize = 4;
 /// Number of soles the formulation handles.
 pub const SOLES: usize = 2;
-/// Rows the hard level needs: 6 dynamics + per sole (6 contact + 12 zero-force).
-pub const HARD_EQUALITY_ROWS: usize = 6 + SOLES * (6 + 3 * CORNERS);
-/// Rows per corner of the friction pyramid and the unilateral condition.
-const ROWS_PER_CORNER: usize = 5;
+/// Rows the hard level needs: 6 dynamics + per sole (6 contact + 6 zero-wrench).
+pub const HARD_EQUALITY_ROWS: usize = 6 + SOLES * (6 + 6);
+/// Rows per sole of the contact wrench cone, then its least normal force.
+const ROWS_PER_SOLE: usize = 17;
 
 /// Tuning of the hard level.
 #[derive(Clone, Debug, PartialEq, serde::Deserialize)]
@@ -33,7 +44,8 @@ pub struct HardSettings {
     /// Horizon over which joint speed limits are turned into acceleration
     /// bounds (q̇ + q̈h within the limits), s; at least the control period.
     pub joint_speed_horizon: f64,
-    /// Smallest normal force per corner of a sole in contact, N.
+    /// Smallest normal force per corner of a sole in contact, N: the
+    /// sole's normal force is held at four times it or more.
     pub min_corner_force: f64,
     /// A hard level missed by at most this least-squares slack (its rows'
     /// units: N·m, m/s², N) is still used; beyond it the tick falls back.
@@ -87,8 +99,15 @@ impl HardSettings {
 pub struct HardConstraints {
     settings: HardSettings,
     nv: usize,
-    /// Translational Jacobian of each corner (3 × nv), sole-major.
-    corner_jacobians: Vec<DMatrix<f64>>,
+    /// Per sole, the map from its six wrench columns to generalized forces
+    /// (6 × nv): `Tᵀ J_s`, J_s the Jacobian of the rectangle's centre and
+    /// the sole's rotation, T the map from the columns to the world wrench.
+    sole_jacobians: Vec<DMatrix<f64>>,
+    /// Per sole, the wrench in its own frame per unit of each column (see
+    /// [`wrench_scales`]).
+    sole_scales: [[f64; 6]; SOLES],
+    /// world_from_sole rotation of each sole at the last update.
+    sole_rotations: [Matrix3<f64>; SOLES],
     /// World position of each corner, m.
     pub corner_positions: [Vector3<f64>; SOLES * CORNERS],
     /// The contact set of the last fill: a fill for the same set writes the
@@ -115,30 +134,34 @@ impl HardConstraints {
         HardConstraints {
             settings,
             nv,
-            corner_jacobians: (0..SOLES * CORNERS).map(|_| DMatrix::zeros(3, nv)).collect(),
+            sole_jacobians: (0..SOLES).map(|_| DMatrix::zeros(6, nv)).collect(),
+            sole_rotations: [Matrix3::identity(); SOLES],
+            sole_scales: std::array::from_fn(|s| wrench_scales(sole_rectangle(robot, s).1)),
             corner_positions: [Vector3::zeros(); SOLES * CORNERS],
             filled_for: None,
             dynamics_rows: vec![0.0; nv],
         }
     }
 
-    /// Number of decision variables: nv + 3 per corner.
+    /// Number of decision variables: nv + 6 per sole (its wrench's
+    /// columns).
     pub fn variable_count(nv: usize) -> usize {
-        nv + 3 * SOLES * CORNERS
+        nv + 6 * SOLES
     }
 
     /// Inequality rows of the hard level.
     pub fn inequality_rows(robot: &Robot) -> usize {
-        SOLES * CORNERS * ROWS_PER_CORNER + 2 * robot.actuated_count()
+        SOLES * ROWS_PER_SOLE + 2 * robot.actuated_count()
     }
 
     pub fn settings(&self) -> &HardSettings {
         &self.settings
     }
 
-    /// Column of corner `k`'s force component `axis` in x.
-    fn force_column(&self, k: usize, axis: usize) -> usize {
-        self.nv + 3 * k + axis
+    /// Column of sole `s`'s wrench component `axis` (force 0..3, torque
+    /// 3..6) in x.
+    fn wrench_column(&self, s: usize, axis: usize) -> usize {
+        self.nv + 6 * s + axis
     }
 
     /// Updates corner positions and Jacobians from the model quantities.
@@ -150,15 +173,31 @@ impl HardConstraints {
                 let local = robot.soles[s].corners[c];
                 let offset = frame.rotation * Vector3::new(local.x, local.y, 0.0);
                 self.corner_positions[k] = frame.position + offset;
-                let skew = Matrix3::new(0.0, -offset.z, offset.y, offset.z, 0.0, -offset.x, -offset.y, offset.x, 0.0);
-                point_jacobian(frame.jacobian.as_slice(), &skew, self.corner_jacobians[k].as_mut_slice());
+            }
+            self.sole_rotations[s] = frame.rotation;
+            let (centre, _) = sole_rectangle(robot, s);
+            let offset = frame.rotation * Vector3::new(centre.x, centre.y, 0.0);
+            let skew = Matrix3::new(0.0, -offset.z, offset.y, offset.z, 0.0, -offset.x, -offset.y, offset.x, 0.0);
+            let scales = self.sole_scales[s];
+            let sole_from_world = frame.rotation.transpose();
+            let out = self.sole_jacobians[s].as_mut_slice();
+            for (column, frame_column) in out.chunks_exact_mut(6).zip(frame.jacobian.as_slice().chunks_exact(6)) {
+                // The centre's linear velocity, J_v − [r]× J_ω, and the angular one.
+                let angular = Vector3::new(frame_column[3], frame_column[4], frame_column[5]);
+                let linear = Vector3::new(frame_column[0], frame_column[1], frame_column[2]) - skew * angular;
+                let (linear, angular) = (sole_from_world * linear, sole_from_world * angular);
+                for axis in 0..3 {
+                    column[axis] = scales[axis] * linear[axis];
+                    column[3 + axis] = scales[3 + axis] * angular[axis];
+                }
             }
         }
     }
 
     /// Overwrites the hard level for the given contact set. Equality rows:
-    /// 6 free-flyer rows, then per sole 6 contact rows and 12 zero-force
-    /// rows; inequality rows: 5 per corner, then one torque row and one
+    /// 6 free-flyer rows, then per sole 6 contact rows and 6 zero-wrench
+    /// rows; inequality rows: per sole the 16 rows of its wrench cone and
+    /// one of its least normal force, then one torque row and one
     /// joint-limit row per actuated joint. `level` is cleared only when the
     /// contact set differs from the last fill's, so it must be the level
     /// this value filled last (or a fresh one).
@@ -170,8 +209,8 @@ impl HardConstraints {
         self.fill_free_flyer(model, level);
         let mut inequality = 0;
         for (s, &sole_in_contact) in in_contact.iter().enumerate() {
-            self.fill_sole(model, s, sole_in_contact, level, inequality);
-            inequality += CORNERS * ROWS_PER_CORNER;
+            self.fill_sole(robot, model, s, sole_in_contact, level, inequality);
+            inequality += ROWS_PER_SOLE;
         }
         self.fill_torque_limits(robot, model, level, inequality);
         self.fill_joint_limits(robot, model, qpos, period, level, inequality + robot.joints.len());
@@ -186,12 +225,12 @@ impl HardConstraints {
         for c in 0..nv {
             matrix[c * rows..c * rows + 6].copy_from_slice(&mass[c * nv..c * nv + 6]);
         }
-        for k in 0..SOLES * CORNERS {
-            let jacobian = self.corner_jacobians[k].as_slice();
-            for axis in 0..3 {
-                let column = &mut matrix[self.force_column(k, axis) * rows..];
+        for s in 0..SOLES {
+            let jacobian = self.sole_jacobians[s].as_slice();
+            for axis in 0..6 {
+                let column = &mut matrix[self.wrench_column(s, axis) * rows..];
                 for r in 0..6 {
-                    column[r] = -jacobian[3 * r + axis];
+                    column[r] = -jacobian[6 * r + axis];
                 }
             }
         }
@@ -200,49 +239,45 @@ impl HardConstraints {
         }
     }
 
-    /// Sole `s`'s rows: in contact, the contact condition (2) and each
-    /// corner's unilateral force in the friction pyramid; in the air, zero
-    /// corner forces. Its inequality rows start at `inequality`.
-    fn fill_sole(&self, model: &RobotData, s: usize, in_contact: bool, level: &mut Level, inequality: usize) {
+    /// Sole `s`'s rows: in contact, the contact condition (2) and its
+    /// wrench in the contact wrench cone (3); in the air, a zero wrench.
+    /// Its inequality rows start at `inequality`.
+    fn fill_sole(&self, robot: &Robot, model: &RobotData, s: usize, in_contact: bool, level: &mut Level, inequality: usize) {
         let nv = self.nv;
-        let mut row = 6 + s * (6 + 3 * CORNERS);
+        let row = 6 + s * 12;
+        let frame = &model.frames[model.sole_frame(s)];
+        if !in_contact {
+            // A sole in the air carries no wrench.
+            for axis in 0..6 {
+                level.equality_matrix[(row + 6 + axis, self.wrench_column(s, axis))] = 1.0;
+            }
+            return;
+        }
+        // Contact condition (2) with drift damping: J v̇ = −J̇v − k J v.
+        let rows = level.equality_matrix.nrows();
+        let (matrix, jacobian) = (level.equality_matrix.as_mut_slice(), frame.jacobian.as_slice());
+        for c in 0..nv {
+            matrix[c * rows + row..c * rows + row + 6].copy_from_slice(&jacobian[6 * c..6 * c + 6]);
+        }
+        for r in 0..6 {
+            level.equality_target[row + r] = -frame.jdot_v[r] - self.settings.contact_damping * frame.velocity[r];
+        }
         // The pyramid is inscribed in the friction cone (|f_x|, |f_y| ≤ μ f_n/√2),
         // so no corner force ever asks for more than μ f_n of friction.
         let mu = self.settings.friction_coefficient / std::f64::consts::SQRT_2;
-        let frame = &model.frames[model.sole_frame(s)];
-        if in_contact {
-            // Contact condition (2) with drift damping: J v̇ = −J̇v − k J v.
-            let rows = level.equality_matrix.nrows();
-            let (matrix, jacobian) = (level.equality_matrix.as_mut_slice(), frame.jacobian.as_slice());
-            for c in 0..nv {
-                matrix[c * rows + row..c * rows + row + 6].copy_from_slice(&jacobian[6 * c..6 * c + 6]);
+        let (_, half) = sole_rectangle(robot, s);
+        let scales = &self.sole_scales[s];
+        for (offset, local) in wrench_cone_rows(mu, half.x, half.y).iter().enumerate() {
+            let r = inequality + offset;
+            for axis in 0..6 {
+                level.inequality_matrix[(r, self.wrench_column(s, axis))] = local[axis] * scales[axis];
             }
-            for r in 0..6 {
-                level.equality_target[row + r] = -frame.jdot_v[r] - self.settings.contact_damping * frame.velocity[r];
-            }
+            level.inequality_upper[r] = 0.0;
         }
-        row += 6;
-        for c in 0..CORNERS {
-            let k = s * CORNERS + c;
-            let first = inequality + c * ROWS_PER_CORNER;
-            if in_contact {
-                // Unilateral normal force (3) and the friction pyramid |f_t| ≤ μ f_n.
-                let (fx, fy, fz) = (self.force_column(k, 0), self.force_column(k, 1), self.force_column(k, 2));
-                level.inequality_matrix[(first, fz)] = 1.0;
-                level.inequality_lower[first] = self.settings.min_corner_force;
-                for (offset, (tangent, sign)) in [(fx, 1.0), (fx, -1.0), (fy, 1.0), (fy, -1.0)].into_iter().enumerate() {
-                    let r = first + 1 + offset;
-                    level.inequality_matrix[(r, tangent)] = sign;
-                    level.inequality_matrix[(r, fz)] = -mu;
-                    level.inequality_upper[r] = 0.0;
-                }
-            } else {
-                // A sole in the air carries no force.
-                for axis in 0..3 {
-                    level.equality_matrix[(row + axis, self.force_column(k, axis))] = 1.0;
-                }
-            }
-            row += 3;
+        if self.settings.min_corner_force > 0.0 {
+            let r = inequality + 16;
+            level.inequality_matrix[(r, self.wrench_column(s, 2))] = scales[2];
+            level.inequality_lower[r] = CORNERS as f64 * self.settings.min_corner_force;
         }
     }
 
@@ -258,12 +293,12 @@ impl HardConstraints {
                 *entry = mass_column[joint.dof_index];
             }
         }
-        for k in 0..SOLES * CORNERS {
-            let jacobian = self.corner_jacobians[k].as_slice();
-            for axis in 0..3 {
-                let column = &mut matrix[self.force_column(k, axis) * rows + first..];
+        for s in 0..SOLES {
+            let jacobian = self.sole_jacobians[s].as_slice();
+            for axis in 0..6 {
+                let column = &mut matrix[self.wrench_column(s, axis) * rows + first..];
                 for (entry, joint) in column.iter_mut().zip(&robot.joints) {
-                    *entry = -jacobian[3 * joint.dof_index + axis];
+                    *entry = -jacobian[6 * joint.dof_index + axis];
                 }
             }
         }
@@ -331,34 +366,131 @@ impl HardConstraints {
                 *value += m * acceleration;
             }
         }
-        for (corner, force) in self.corner_jacobians.iter().zip(x[nv..].chunks_exact(3)) {
-            for (value, jacobian) in forces.iter_mut().zip(corner.as_slice().chunks_exact(3)) {
-                for axis in 0..3 {
-                    *value -= jacobian[axis] * force[axis];
+        for (sole, wrench) in self.sole_jacobians.iter().zip(x[nv..].chunks_exact(6)) {
+            for (value, jacobian) in forces.iter_mut().zip(sole.as_slice().chunks_exact(6)) {
+                for axis in 0..6 {
+                    *value -= jacobian[axis] * wrench[axis];
                 }
             }
         }
     }
 
-    /// Corner force k (world frame, N) from x.
-    pub fn corner_force(&self, x: &nalgebra::DVector<f64>, k: usize) -> Vector3<f64> {
-        Vector3::new(x[self.force_column(k, 0)], x[self.force_column(k, 1)], x[self.force_column(k, 2)])
+    /// Sole `s`'s wrench (force N, torque N·m, world frame, at the centre
+    /// of its rectangle) from x.
+    pub fn sole_wrench(&self, x: &nalgebra::DVector<f64>, s: usize) -> (Vector3<f64>, Vector3<f64>) {
+        let (force, torque) = self.sole_wrench_local(x, s);
+        (self.sole_rotations[s] * force, self.sole_rotations[s] * torque)
+    }
+
+    /// [`sole_wrench`](Self::sole_wrench) in the sole's own frame (at the
+    /// last update of the corners).
+    pub fn sole_wrench_local(&self, x: &nalgebra::DVector<f64>, s: usize) -> (Vector3<f64>, Vector3<f64>) {
+        let w = |axis| self.sole_scales[s][axis] * x[self.wrench_column(s, axis)];
+        (Vector3::new(w(0), w(1), w(2)), Vector3::new(w(3), w(4), w(5)))
     }
 }
 
-/// The translational Jacobian of a point fixed to a frame, `J_p = J_v − [r]× J_ω`
-/// (3 × nv, by columns), from the frame's Jacobian `[J_v; J_ω]` (6 × nv, by
-/// columns) and the skew matrix `[r]×` of the point's world offset from the
-/// frame's origin. The products are taken in nalgebra's `gemm` order.
-fn point_jacobian(frame_jacobian: &[f64], skew: &Matrix3<f64>, out: &mut [f64]) {
-    for (column, frame_column) in out.chunks_exact_mut(3).zip(frame_jacobian.chunks_exact(6)) {
-        let (linear, angular) = frame_column.split_at(3);
-        for axis in 0..3 {
-            let mut value = linear[axis];
-            for j in 0..3 {
-                value += -skew[(axis, j)] * angular[j];
+/// A sole's wrench in its own frame per unit of each of its columns, for
+/// a rectangle of half sizes `half` (m): the columns are scaled so that
+/// their squared norm is the least sum of squared corner forces that
+/// makes the wrench, `‖f‖²/4 + τ_x²/4y² + τ_y²/4x² + τ_z²/4(x² + y²)`.
+/// The final level's `½‖x‖²` then spreads the load as over corner forces,
+/// and a unit of any column is of the size of a corner force.
+fn wrench_scales(half: nalgebra::Vector2<f64>) -> [f64; 6] {
+    let (x, y) = (half.x, half.y);
+    [2.0, 2.0, 2.0, 2.0 * y, 2.0 * x, 2.0 * (x * x + y * y).sqrt()]
+}
+
+/// Centre and half sizes of sole `s`'s rectangle in its frame, m.
+fn sole_rectangle(robot: &Robot, s: usize) -> (nalgebra::Vector2<f64>, nalgebra::Vector2<f64>) {
+    let corners = &robot.soles[s].corners;
+    let (mut low, mut high) = (corners[0], corners[0]);
+    for corner in corners {
+        low = low.inf(corner);
+        high = high.sup(corner);
+    }
+    ((low + high) / 2.0, (high - low) / 2.0)
+}
+
+/// The contact wrench cone of a rectangle of half sizes `x` × `y` whose
+/// corners each hold a force in the pyramid |f_t| ≤ μ f_n, as rows
+/// a·(f, τ) ≤ 0 in the rectangle's frame, the wrench taken at its centre:
+/// friction, CoP, then the yaw torque between its two bounds.
+pub fn wrench_cone_rows(mu: f64, x: f64, y: f64) -> [[f64; 6]; 16] {
+    let mut rows = [[0.0; 6]; 16];
+    rows[0] = [1.0, 0.0, -mu, 0.0, 0.0, 0.0];
+    rows[1] = [-1.0, 0.0, -mu, 0.0, 0.0, 0.0];
+    rows[2] = [0.0, 1.0, -mu, 0.0, 0.0, 0.0];
+    rows[3] = [0.0, -1.0, -mu, 0.0, 0.0, 0.0];
+    rows[4] = [0.0, 0.0, -y, 1.0, 0.0, 0.0];
+    rows[5] = [0.0, 0.0, -y, -1.0, 0.0, 0.0];
+    rows[6] = [0.0, 0.0, -x, 0.0, 1.0, 0.0];
+    rows[7] = [0.0, 0.0, -x, 0.0, -1.0, 0.0];
+    let mut r = 8;
+    for a in [1.0, -1.0] {
+        for b in [1.0, -1.0] {
+            // τ_z ≥ −μ(x + y) f_z + |y f_x − μ τ_x| + |x f_y − μ τ_y|.
+            rows[r] = [a * y, b * x, -mu * (x + y), -a * mu, -b * mu, -1.0];
+            // τ_z ≤ μ(x + y) f_z − |y f_x + μ τ_x| − |x f_y + μ τ_y|.
+            rows[r + 1] = [a * y, b * x, -mu * (x + y), a * mu, b * mu, 1.0];
+            r += 2;
+        }
+    }
+    rows
+}
+
+#[cfg(test)]
+mod tests {
+    use super::wrench_cone_rows;
+
+    /// The wrench (force, torque at the centre) of corner forces at (±x, ±y, 0).
+    fn wrench(x: f64, y: f64, forces: &[[f64; 3]; 4]) -> [f64; 6] {
+        let corners = [(x, y), (-x, y), (-x, -y), (x, -y)];
+        let mut w = [0.0; 6];
+        for (&(px, py), f) in corners.iter().zip(forces) {
+            w[0] += f[0];
+            w[1] += f[1];
+            w[2] += f[2];
+            w[3] += py * f[2];
+            w[4] -= px * f[2];
+            w[5] += px * f[1] - py * f[0];
+        }
+        w
+    }
+
+    fn value(row: &[f64; 6], w: &[f64; 6]) -> f64 {
+        row.iter().zip(w).map(|(a, b)| a * b).sum()
+    }
+
+    /// Every wrench of corner forces in their pyramids meets every row (to
+    /// round-off, 1e-12 of the forces), and every row is met exactly by
+    /// one of the 625 wrenches of corners each unloaded or at one of its
+    /// pyramid's edges (unit normal force): each row bounds the corner
+    /// forces' wrenches and touches them, none is looser than it need be.
+    #[test]
+    fn the_rows_hold_every_wrench_of_corner_forces_and_touch_the_extreme_ones() {
+        let (mu, x, y) = (0.495, 0.115, 0.0655);
+        let rows = wrench_cone_rows(mu, x, y);
+        let mut next = crate::hqp::test_stream(5);
+        for _ in 0..20_000 {
+            let forces: [[f64; 3]; 4] = std::array::from_fn(|_| {
+                let normal = 500.0 * (next() + 1.0) / 2.0;
+                [mu * normal * next(), mu * normal * next(), normal]
+            });
+            let w = wrench(x, y, &forces);
+            assert!(rows.iter().all(|row| value(row, &w) <= 1e-12 * 500.0));
+        }
+        let mut closest = [f64::NEG_INFINITY; 16];
+        let edges = [[0.0; 3], [mu, mu, 1.0], [-mu, mu, 1.0], [-mu, -mu, 1.0], [mu, -mu, 1.0]];
+        for choice in 0..625usize {
+            let forces: [[f64; 3]; 4] = std::array::from_fn(|k| edges[choice / 5usize.pow(k as u32) % 5]);
+            let w = wrench(x, y, &forces);
+            for (best, row) in closest.iter_mut().zip(&rows) {
+                *best = best.max(value(row, &w));
             }
-            column[axis] = value;
+        }
+        for (r, best) in closest.iter().enumerate() {
+            assert!(best.abs() <= 1e-12, "row {r}: the edge forces come {best} from it at best");
         }
     }
 }

@@ -139,6 +139,8 @@
 #![deny(unsafe_code)]
 
 mod active_set;
+#[cfg(test)]
+pub(crate) use self::active_set::test_stream;
 mod basis;
 /// Exists only for `benches/kernels.rs`; not part of the API.
 #[doc(hidden)]

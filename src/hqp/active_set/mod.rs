@@ -61,6 +61,11 @@ use super::dense;
 /// orthogonal to the working normals is below this fraction of its norm.
 const DEPENDENCE: f64 = 1e-10;
 
+/// An allowance for the round-off of a row's product `c·x`, as a multiple
+/// of ‖c‖ ‖x‖∞: several times the √n ε that a sum of n ≤ 64 terms
+/// typically carries.
+const ROUND_OFF: f64 = 64.0 * f64::EPSILON;
+
 /// The coordinates of a QP: `x = base + Z[:, first..first + columns] z`.
 pub(crate) struct Space<'a> {
     /// The nonzeros of every level's inequality rows.
@@ -227,9 +232,12 @@ impl ActiveSet {
     }
 
     /// Checks the last solution against every hard row of the QP, with
-    /// the row's `margin`, from freshly computed values (the solvers update
-    /// values incrementally; values computed at this x and not stepped
-    /// since are fresh already).
+    /// the row's `margin` and the round-off of the check's own product
+    /// (`ROUND_OFF · ‖c‖ · ‖x‖∞`), from freshly computed values (the
+    /// solvers update values incrementally; values computed at this x and
+    /// not stepped since are fresh already). A row may end a solve at its
+    /// margin exactly: one that joined the working set there, within the
+    /// margin past its bound, is held where it joined.
     pub(crate) fn verify(&mut self, space: &Space) -> bool {
         if !self.x[..self.n].iter().all(|value| value.is_finite()) {
             return false;
@@ -238,13 +246,14 @@ impl ActiveSet {
             self.list.products(space, &self.x, false);
             self.values_at_x = true;
         }
+        let largest = self.x[..self.n].iter().fold(0.0, |largest: f64, value| largest.max(value.abs()));
         self.list
             .rows
             .iter()
             .zip(&self.list.values)
             .all(|(row, &value)| {
-                row.role == Role::Soft
-                    || (value >= row.lower - row.margin && value <= row.upper + row.margin)
+                let allowance = row.margin + ROUND_OFF * row.norm * largest;
+                row.role == Role::Soft || (value >= row.lower - allowance && value <= row.upper + allowance)
             })
     }
 
@@ -305,7 +314,7 @@ fn slopes_along(list: &mut RowList, dx: &mut [f64], space: &Space, p: &[f64]) {
 
 /// A reproducible stream of numbers in (−1, 1) for the unit tests.
 #[cfg(test)]
-fn test_stream(seed: u64) -> impl FnMut() -> f64 {
+pub(crate) fn test_stream(seed: u64) -> impl FnMut() -> f64 {
     let mut state = seed;
     move || {
         state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
