@@ -18,7 +18,7 @@
 use nalgebra::{DMatrix, Matrix3, Vector3};
 
 use crate::hqp::Level;
-use crate::robot::{Robot, RobotData};
+use crate::robot::{FrameKinematics, Robot, RobotData};
 
 /// Corners per sole.
 pub const CORNERS: usize = 4;
@@ -164,32 +164,37 @@ impl HardConstraints {
         self.nv + 6 * s + axis
     }
 
-    /// Updates corner positions and Jacobians from the model quantities.
+    /// Updates the corner positions and the soles' wrench Jacobians from
+    /// the model quantities.
     pub fn update_corners(&mut self, robot: &Robot, model: &RobotData) {
         for s in 0..SOLES {
             let frame = &model.frames[model.sole_frame(s)];
             for c in 0..CORNERS {
-                let k = s * CORNERS + c;
                 let local = robot.soles[s].corners[c];
-                let offset = frame.rotation * Vector3::new(local.x, local.y, 0.0);
-                self.corner_positions[k] = frame.position + offset;
+                self.corner_positions[s * CORNERS + c] = frame.position + frame.rotation * Vector3::new(local.x, local.y, 0.0);
             }
             self.sole_rotations[s] = frame.rotation;
-            let (centre, _) = sole_rectangle(robot, s);
-            let offset = frame.rotation * Vector3::new(centre.x, centre.y, 0.0);
-            let skew = Matrix3::new(0.0, -offset.z, offset.y, offset.z, 0.0, -offset.x, -offset.y, offset.x, 0.0);
-            let scales = self.sole_scales[s];
-            let sole_from_world = frame.rotation.transpose();
-            let out = self.sole_jacobians[s].as_mut_slice();
-            for (column, frame_column) in out.chunks_exact_mut(6).zip(frame.jacobian.as_slice().chunks_exact(6)) {
-                // The centre's linear velocity, J_v − [r]× J_ω, and the angular one.
-                let angular = Vector3::new(frame_column[3], frame_column[4], frame_column[5]);
-                let linear = Vector3::new(frame_column[0], frame_column[1], frame_column[2]) - skew * angular;
-                let (linear, angular) = (sole_from_world * linear, sole_from_world * angular);
-                for axis in 0..3 {
-                    column[axis] = scales[axis] * linear[axis];
-                    column[3 + axis] = scales[3 + axis] * angular[axis];
-                }
+            self.update_sole_jacobian(robot, frame, s);
+        }
+    }
+
+    /// `Tᵀ J_s` of sole `s` (see `sole_jacobians`): the rectangle centre's
+    /// linear velocity `J_v − [r]× J_ω` and the angular velocity, both in
+    /// the sole's frame, each row times its column's scale.
+    fn update_sole_jacobian(&mut self, robot: &Robot, frame: &FrameKinematics, s: usize) {
+        let (centre, _) = sole_rectangle(robot, s);
+        let offset = frame.rotation * Vector3::new(centre.x, centre.y, 0.0);
+        let skew = Matrix3::new(0.0, -offset.z, offset.y, offset.z, 0.0, -offset.x, -offset.y, offset.x, 0.0);
+        let scales = self.sole_scales[s];
+        let sole_from_world = frame.rotation.transpose();
+        let out = self.sole_jacobians[s].as_mut_slice();
+        for (column, frame_column) in out.chunks_exact_mut(6).zip(frame.jacobian.as_slice().chunks_exact(6)) {
+            let angular = Vector3::new(frame_column[3], frame_column[4], frame_column[5]);
+            let linear = Vector3::new(frame_column[0], frame_column[1], frame_column[2]) - skew * angular;
+            let (linear, angular) = (sole_from_world * linear, sole_from_world * angular);
+            for axis in 0..3 {
+                column[axis] = scales[axis] * linear[axis];
+                column[3 + axis] = scales[3 + axis] * angular[axis];
             }
         }
     }
