@@ -106,6 +106,10 @@ pub struct HardConstraints {
     /// Per sole, the wrench in its own frame per unit of each column (see
     /// [`wrench_scales`]).
     sole_scales: [[f64; 6]; SOLES],
+    /// Per sole, the centre of its rectangle in its frame, m.
+    sole_centres: [nalgebra::Vector2<f64>; SOLES],
+    /// Per sole, the rows of its wrench cone over its scaled columns.
+    cone_rows: [[[f64; 6]; 16]; SOLES],
     /// world_from_sole rotation of each sole at the last update.
     sole_rotations: [Matrix3<f64>; SOLES],
     /// World position of each corner, m.
@@ -131,12 +135,23 @@ pub struct TorqueRecovery {
 impl HardConstraints {
     pub fn new(robot: &Robot, settings: HardSettings) -> HardConstraints {
         let nv = robot.model.nv();
+        // The pyramid is inscribed in the friction cone (|f_x|, |f_y| ≤ μ f_n/√2),
+        // so no corner force ever asks for more than μ f_n of friction.
+        let mu = settings.friction_coefficient / std::f64::consts::SQRT_2;
+        let rectangles: [_; SOLES] = std::array::from_fn(|s| sole_rectangle(robot, s));
+        let sole_scales = rectangles.map(|(_, half)| wrench_scales(half));
+        let cone_rows = std::array::from_fn(|s| {
+            let half = rectangles[s].1;
+            wrench_cone_rows(mu, half.x, half.y).map(|row| std::array::from_fn(|axis| row[axis] * sole_scales[s][axis]))
+        });
         HardConstraints {
             settings,
             nv,
             sole_jacobians: (0..SOLES).map(|_| DMatrix::zeros(6, nv)).collect(),
             sole_rotations: [Matrix3::identity(); SOLES],
-            sole_scales: std::array::from_fn(|s| wrench_scales(sole_rectangle(robot, s).1)),
+            sole_scales,
+            sole_centres: rectangles.map(|(centre, _)| centre),
+            cone_rows,
             corner_positions: [Vector3::zeros(); SOLES * CORNERS],
             filled_for: None,
             dynamics_rows: vec![0.0; nv],
@@ -174,15 +189,15 @@ impl HardConstraints {
                 self.corner_positions[s * CORNERS + c] = frame.position + frame.rotation * Vector3::new(local.x, local.y, 0.0);
             }
             self.sole_rotations[s] = frame.rotation;
-            self.update_sole_jacobian(robot, frame, s);
+            self.update_sole_jacobian(frame, s);
         }
     }
 
     /// `Tᵀ J_s` of sole `s` (see `sole_jacobians`): the rectangle centre's
     /// linear velocity `J_v − [r]× J_ω` and the angular velocity, both in
     /// the sole's frame, each row times its column's scale.
-    fn update_sole_jacobian(&mut self, robot: &Robot, frame: &FrameKinematics, s: usize) {
-        let (centre, _) = sole_rectangle(robot, s);
+    fn update_sole_jacobian(&mut self, frame: &FrameKinematics, s: usize) {
+        let centre = self.sole_centres[s];
         let offset = frame.rotation * Vector3::new(centre.x, centre.y, 0.0);
         let skew = Matrix3::new(0.0, -offset.z, offset.y, offset.z, 0.0, -offset.x, -offset.y, offset.x, 0.0);
         let scales = self.sole_scales[s];
@@ -214,7 +229,7 @@ impl HardConstraints {
         self.fill_free_flyer(model, level);
         let mut inequality = 0;
         for (s, &sole_in_contact) in in_contact.iter().enumerate() {
-            self.fill_sole(robot, model, s, sole_in_contact, level, inequality);
+            self.fill_sole(model, s, sole_in_contact, level, inequality);
             inequality += ROWS_PER_SOLE;
         }
         self.fill_torque_limits(robot, model, level, inequality);
@@ -247,7 +262,7 @@ impl HardConstraints {
     /// Sole `s`'s rows: in contact, the contact condition (2) and its
     /// wrench in the contact wrench cone (3); in the air, a zero wrench.
     /// Its inequality rows start at `inequality`.
-    fn fill_sole(&self, robot: &Robot, model: &RobotData, s: usize, in_contact: bool, level: &mut Level, inequality: usize) {
+    fn fill_sole(&self, model: &RobotData, s: usize, in_contact: bool, level: &mut Level, inequality: usize) {
         let nv = self.nv;
         let row = 6 + s * 12;
         let frame = &model.frames[model.sole_frame(s)];
@@ -267,21 +282,16 @@ impl HardConstraints {
         for r in 0..6 {
             level.equality_target[row + r] = -frame.jdot_v[r] - self.settings.contact_damping * frame.velocity[r];
         }
-        // The pyramid is inscribed in the friction cone (|f_x|, |f_y| ≤ μ f_n/√2),
-        // so no corner force ever asks for more than μ f_n of friction.
-        let mu = self.settings.friction_coefficient / std::f64::consts::SQRT_2;
-        let (_, half) = sole_rectangle(robot, s);
-        let scales = &self.sole_scales[s];
-        for (offset, local) in wrench_cone_rows(mu, half.x, half.y).iter().enumerate() {
+        for (offset, cone_row) in self.cone_rows[s].iter().enumerate() {
             let r = inequality + offset;
-            for axis in 0..6 {
-                level.inequality_matrix[(r, self.wrench_column(s, axis))] = local[axis] * scales[axis];
+            for (axis, &value) in cone_row.iter().enumerate() {
+                level.inequality_matrix[(r, self.wrench_column(s, axis))] = value;
             }
             level.inequality_upper[r] = 0.0;
         }
         if self.settings.min_corner_force > 0.0 {
             let r = inequality + 16;
-            level.inequality_matrix[(r, self.wrench_column(s, 2))] = scales[2];
+            level.inequality_matrix[(r, self.wrench_column(s, 2))] = self.sole_scales[s][2];
             level.inequality_lower[r] = CORNERS as f64 * self.settings.min_corner_force;
         }
     }
