@@ -20,7 +20,9 @@ pub enum FramePart {
 ///
 /// The position error is p − p_ref (m); the orientation error is the
 /// rotation vector of R R_refᵀ (rad, world axes), with a zero reference
-/// angular velocity.
+/// angular velocity. [`Task::error_norm`] is the norm over the controlled
+/// axes of the active rows: m for a position task, rad for an orientation
+/// task, √(‖e_p‖² + ‖e_R‖²) with 1 m counted as 1 rad for a pose task.
 pub struct FrameTask {
     name: String,
     /// Index into `RobotData::frames`.
@@ -178,6 +180,7 @@ impl Task for FrameTask {
                 if self.enabled && self.orientation_mask[axis] {
                     let target = desired[axis] - frame.jdot_v[3 + axis];
                     rows.set_equality(row, matrix_row(&frame.jacobian, 3 + axis), target);
+                    self.error += error[axis] * error[axis];
                 } else {
                     rows.clear_equality(row);
                 }
@@ -189,5 +192,71 @@ impl Task for FrameTask {
 
     fn error_norm(&self) -> f64 {
         self.error
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use nalgebra::UnitQuaternion;
+
+    use super::*;
+    use crate::balance::ConvexPolygon;
+    use crate::hqp::Level;
+    use crate::robot::{Robot, RobotData};
+    use crate::tasks::Reference3;
+
+    /// Model quantities of the shipped robot in its nominal posture, with
+    /// the free flyer's orientation replaced by `root`.
+    fn robot_data(root: UnitQuaternion<f64>) -> (Arc<Robot>, RobotData) {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/mjcf/hrp2_like.toml");
+        let robot = Arc::new(Robot::from_description_file(path).expect("the shipped robot loads"));
+        let mut data = RobotData::new(&robot).expect("its data");
+        let mut qpos = robot.nominal_qpos.clone();
+        let q = root.quaternion();
+        qpos.as_mut_slice()[3..7].copy_from_slice(&[q.w, q.i, q.j, q.k]);
+        let qvel = vec![0.0; robot.model.nv()];
+        data.update(qpos.as_slice(), &qvel).expect("the state is finite");
+        (robot, data)
+    }
+
+    fn error_after_compute(task: &mut FrameTask, data: &RobotData) -> f64 {
+        let square = ConvexPolygon::from_box(-0.1, 0.1, -0.1, 0.1).unwrap();
+        let qpos = vec![0.0; data.robot().model.nq()];
+        let context = TaskContext {
+            time: 0.0,
+            period: 0.001,
+            model: data,
+            qpos: &qpos,
+            omega: 3.5,
+            support_polygon: &square,
+            extended_polygon: &square,
+            swing: None,
+        };
+        let nv = data.robot().model.nv();
+        let mut level = Level::new("test", nv, task.equality_rows(), 0);
+        task.compute(&context, &mut TaskRows::new(&mut level, 0, 0, nv));
+        task.error_norm()
+    }
+
+    /// An orientation task reports the angle it is off by: the trunk tilted
+    /// 0.2 rad about world x (roll, a controlled axis) from its upright
+    /// reference reports 0.2 rad; a yaw about the uncontrolled z axis
+    /// reports nothing.
+    #[test]
+    fn an_orientation_task_reports_its_angle_on_the_controlled_axes() {
+        let (_, upright) = robot_data(UnitQuaternion::identity());
+        let trunk = upright.trunk_frame();
+        let reference = upright.frames[trunk].rotation;
+        let task = |data: &RobotData| {
+            FrameTask::new("trunk", trunk, FramePart::Orientation, Gains { kp: 100.0, kv: 20.0 }, Box::new(Reference3::fixed(data.frames[trunk].position)))
+                .with_orientation_reference(reference)
+                .with_orientation_mask([true, true, false])
+        };
+        let (_, rolled) = robot_data(UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.2));
+        assert!((error_after_compute(&mut task(&rolled), &rolled) - 0.2).abs() < 1e-12);
+        let (_, yawed) = robot_data(UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.2));
+        assert!(error_after_compute(&mut task(&yawed), &yawed) < 1e-12);
     }
 }
