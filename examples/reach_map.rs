@@ -7,6 +7,7 @@
 //! cargo run --release --example reach_map -- 0.95 1.1     # chosen x values, m
 //! cargo run --release --example reach_map -- --jobs 1     # one worker thread
 //! cargo run --release --example reach_map -- --shard 0/4  # slice 0 of 4 (0-based)
+//! cargo run --release --example reach_map -- --offset 0,0.0005,0  # every ball 0.5 mm left
 //! ```
 //!
 //! A ball counts as reached when the robot stays up, the hand ends within
@@ -14,6 +15,9 @@
 //! run, the issue's criteria.
 //! Runs are spread over the machine's cores by the app's batch machinery
 //! (rayon; `--jobs` caps the threads, `--shard I/N` runs one slice).
+//! `--offset X,Y,Z` (m) moves every ball by the same small amount: at the
+//! map's edge an outcome can change with half a millimetre, so comparing two
+//! builds on several slightly moved maps tells the code from the grid.
 
 use std::error::Error;
 use std::sync::Arc;
@@ -31,26 +35,38 @@ const DURATION: f64 = 8.0;
 const LATERAL: [f64; 5] = [-0.6, -0.3, 0.0, 0.3, 0.6];
 const HEIGHT: [f64; 3] = [0.8, 1.0, 1.2];
 
-/// The x values (m) and the batch settings from the command line.
-fn arguments() -> Result<(Vec<f64>, BatchSettings), Box<dyn Error>> {
+/// The x values (m), the offset of every ball (m) and the batch settings
+/// from the command line.
+fn arguments() -> Result<(Vec<f64>, Vector3<f64>, BatchSettings), Box<dyn Error>> {
     let mut ahead = Vec::new();
+    let mut offset = Vector3::zeros();
     let mut batch = BatchSettings::default();
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
         match arg.as_str() {
             "--jobs" => batch.jobs = Some(args.next().ok_or("--jobs needs a number")?.parse()?),
             "--shard" => batch.shard = args.next().ok_or("--shard needs I/N")?.parse::<Shard>()?,
+            "--offset" => offset = parse_offset(&args.next().ok_or("--offset needs X,Y,Z in metres")?)?,
             x => ahead.push(x.parse::<f64>().map_err(|_| format!("{x:?} is neither a flag nor an x value in metres"))?),
         }
     }
     if ahead.is_empty() {
         ahead = vec![0.75, 0.9, 0.95, 1.05, 1.1, 1.25];
     }
-    Ok((ahead, batch))
+    Ok((ahead, offset, batch))
+}
+
+/// `X,Y,Z` in metres, each finite.
+fn parse_offset(text: &str) -> Result<Vector3<f64>, Box<dyn Error>> {
+    let parts: Vec<f64> = text.split(',').map(|p| p.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| format!("--offset {text:?}: expected X,Y,Z in metres"))?;
+    match parts[..] {
+        [x, y, z] if parts.iter().all(|p| p.is_finite()) => Ok(Vector3::new(x, y, z)),
+        _ => Err(format!("--offset {text:?}: expected three finite numbers X,Y,Z in metres").into()),
+    }
 }
 
 fn main() -> Result<(), Box<dyn Error>> {
-    let (ahead, batch) = arguments()?;
+    let (ahead, offset, batch) = arguments()?;
     let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("mjcf/hrp2_like.toml");
     let robot = Arc::new(Robot::from_description_file(file)?);
 
@@ -59,7 +75,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         for &x in &ahead {
             for y in LATERAL {
                 for z in HEIGHT {
-                    balls.push((hand, Vector3::new(x, y, z)));
+                    balls.push((hand, Vector3::new(x, y, z) + offset));
                 }
             }
         }
