@@ -35,9 +35,16 @@ const DURATION: f64 = 8.0;
 const LATERAL: [f64; 5] = [-0.6, -0.3, 0.0, 0.3, 0.6];
 const HEIGHT: [f64; 3] = [0.8, 1.0, 1.2];
 
-/// The x values (m), the offset of every ball (m) and the batch settings
-/// from the command line.
-fn arguments() -> Result<(Vec<f64>, Vector3<f64>, BatchSettings), Box<dyn Error>> {
+/// What the command line asks for.
+struct Arguments {
+    /// x values of the grid, m.
+    ahead: Vec<f64>,
+    /// Added to every ball, m.
+    offset: Vector3<f64>,
+    batch: BatchSettings,
+}
+
+fn arguments() -> Result<Arguments, Box<dyn Error>> {
     let mut ahead = Vec::new();
     let mut offset = Vector3::zeros();
     let mut batch = BatchSettings::default();
@@ -53,7 +60,7 @@ fn arguments() -> Result<(Vec<f64>, Vector3<f64>, BatchSettings), Box<dyn Error>
     if ahead.is_empty() {
         ahead = vec![0.75, 0.9, 0.95, 1.05, 1.1, 1.25];
     }
-    Ok((ahead, offset, batch))
+    Ok(Arguments { ahead, offset, batch })
 }
 
 /// `X,Y,Z` in metres, each finite.
@@ -66,7 +73,7 @@ fn parse_offset(text: &str) -> Result<Vector3<f64>, Box<dyn Error>> {
 }
 
 fn main() -> Result<(), Box<dyn Error>> {
-    let (ahead, offset, batch) = arguments()?;
+    let Arguments { ahead, offset, batch } = arguments()?;
     let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("mjcf/hrp2_like.toml");
     let robot = Arc::new(Robot::from_description_file(file)?);
 

@@ -223,12 +223,12 @@ mod tests {
 
     fn error_after_compute(task: &mut FrameTask, data: &RobotData) -> f64 {
         let square = ConvexPolygon::from_box(-0.1, 0.1, -0.1, 0.1).unwrap();
-        let qpos = vec![0.0; data.robot().model.nq()];
+        // A frame task reads the model quantities only, not the positions.
         let context = TaskContext {
             time: 0.0,
             period: 0.001,
             model: data,
-            qpos: &qpos,
+            qpos: data.robot().nominal_qpos.as_slice(),
             omega: 3.5,
             support_polygon: &square,
             extended_polygon: &square,
