@@ -122,14 +122,20 @@ impl Split {
         sorted.sort();
         println!(
             "  tick p90 / p99 / max {} / {} / {}",
-            micros(sorted[sorted.len() * 9 / 10]),
-            micros(sorted[sorted.len() * 99 / 100]),
+            micros(quantile(&sorted, 0.9)),
+            micros(quantile(&sorted, 0.99)),
             micros(sorted[sorted.len() - 1])
         );
         if any_qp {
             println!("  {}", iteration_tail(&iterations_per_tick));
         }
     }
+}
+
+/// The entry at `fraction` of the way through `sorted` (ascending), the
+/// last one at most.
+fn quantile<T: Copy>(sorted: &[T], fraction: f64) -> T {
+    sorted[((sorted.len() as f64 * fraction) as usize).min(sorted.len() - 1)]
 }
 
 /// The active-set iterations of a tick, summed over its levels: their
@@ -139,7 +145,7 @@ impl Split {
 fn iteration_tail(per_tick: &[u32]) -> String {
     let mut sorted = per_tick.to_vec();
     sorted.sort_unstable();
-    let at = |fraction: f64| sorted[((sorted.len() as f64 * fraction) as usize).min(sorted.len() - 1)];
+    let at = |fraction| quantile(&sorted, fraction);
     let long = sorted.iter().filter(|&&n| n > 60).count();
     format!(
         "active-set iterations a tick: median {} / p90 {} / p99 {} / max {}; {long} ticks above 60",

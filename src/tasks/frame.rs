@@ -209,7 +209,7 @@ mod tests {
 
     /// Model quantities of the shipped robot in its nominal posture, with
     /// the free flyer's orientation replaced by `root`.
-    fn robot_data(root: UnitQuaternion<f64>) -> (Arc<Robot>, RobotData) {
+    fn robot_data(root: UnitQuaternion<f64>) -> RobotData {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/mjcf/hrp2_like.toml");
         let robot = Arc::new(Robot::from_description_file(path).expect("the shipped robot loads"));
         let mut data = RobotData::new(&robot).expect("its data");
@@ -218,7 +218,7 @@ mod tests {
         qpos.as_mut_slice()[3..7].copy_from_slice(&[q.w, q.i, q.j, q.k]);
         let qvel = vec![0.0; robot.model.nv()];
         data.update(qpos.as_slice(), &qvel).expect("the state is finite");
-        (robot, data)
+        data
     }
 
     fn error_after_compute(task: &mut FrameTask, data: &RobotData) -> f64 {
@@ -246,7 +246,7 @@ mod tests {
     /// reports nothing.
     #[test]
     fn an_orientation_task_reports_its_angle_on_the_controlled_axes() {
-        let (_, upright) = robot_data(UnitQuaternion::identity());
+        let upright = robot_data(UnitQuaternion::identity());
         let trunk = upright.trunk_frame();
         let reference = upright.frames[trunk].rotation;
         let task = |data: &RobotData| {
@@ -254,9 +254,9 @@ mod tests {
                 .with_orientation_reference(reference)
                 .with_orientation_mask([true, true, false])
         };
-        let (_, rolled) = robot_data(UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.2));
+        let rolled = robot_data(UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.2));
         assert!((error_after_compute(&mut task(&rolled), &rolled) - 0.2).abs() < 1e-12);
-        let (_, yawed) = robot_data(UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.2));
+        let yawed = robot_data(UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.2));
         assert!(error_after_compute(&mut task(&yawed), &yawed) < 1e-12);
     }
 }
